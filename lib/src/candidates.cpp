@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -290,6 +292,155 @@ std::vector<Region> DescribeRegionsAndLabel(const PixelSet& pixels, const Cluste
 }
 
 }  // namespace internal
+
+void RegionOptions::Validate() const {
+  if (!(std::isfinite(top_band_m) && top_band_m >= 0.0 && top_band_m <= 1.0)) {
+    std::ostringstream os;
+    os << "regions.top_band_m must be 0 (off) or in (0, 1], got " << top_band_m;
+    throw std::invalid_argument(os.str());
+  }
+}
+
+PixelSet KeepClusterTops(const PixelSet& pixels, const Clusters& clusters, double band_m) {
+  if (!(std::isfinite(band_m) && band_m > 0.0)) {
+    std::ostringstream os;
+    os << "KeepClusterTops: band_m must be finite and > 0, got " << band_m;
+    throw std::invalid_argument(os.str());
+  }
+  const std::size_t n = pixels.pixels.size();
+  if (clusters.labels.size() != n || pixels.depth_m.size() != n) {
+    std::ostringstream os;
+    os << "KeepClusterTops: " << clusters.labels.size() << " labels and "
+       << pixels.depth_m.size() << " depths for " << n << " pixels";
+    throw std::invalid_argument(os.str());
+  }
+  std::vector<double> top(static_cast<std::size_t>(std::max(0, clusters.num_clusters)),
+                          std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < n; ++i) {
+    const int label = clusters.labels[i];
+    if (label == Clusters::kNoise) continue;
+    if (label < 0 || label >= clusters.num_clusters) {
+      std::ostringstream os;
+      os << "KeepClusterTops: label " << label << " of pixel " << i << " is not -1 or in [0, "
+         << clusters.num_clusters << ")";
+      throw std::invalid_argument(os.str());
+    }
+    top[label] = std::min(top[label], double(pixels.depth_m[i]));
+  }
+  PixelSet out;
+  out.width = pixels.width;
+  out.height = pixels.height;
+  out.num_valid = pixels.num_valid;
+  out.threshold_m = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int label = clusters.labels[i];
+    if (label == Clusters::kNoise) continue;
+    const double d = pixels.depth_m[i];
+    if (!(d <= top[label] + band_m)) continue;
+    out.pixels.push_back(pixels.pixels[i]);
+    out.depth_m.push_back(pixels.depth_m[i]);
+    out.threshold_m = std::max(out.threshold_m, d);
+  }
+  return out;
+}
+
+PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
+                         const PixelSet& candidates, double band_m) {
+  if (!(std::isfinite(band_m) && band_m > 0.0)) {
+    std::ostringstream os;
+    os << "GrowClusterTops: band_m must be finite and > 0, got " << band_m;
+    throw std::invalid_argument(os.str());
+  }
+  const std::size_t n = pixels.pixels.size();
+  if (clusters.labels.size() != n || pixels.depth_m.size() != n ||
+      candidates.depth_m.size() != candidates.pixels.size()) {
+    throw std::invalid_argument("GrowClusterTops: labels, depths and pixels do not match");
+  }
+  if (pixels.width != candidates.width || pixels.height != candidates.height ||
+      pixels.width <= 0 || pixels.height <= 0) {
+    std::ostringstream os;
+    os << "GrowClusterTops: pixels of a " << pixels.width << "x" << pixels.height
+       << " image, candidates of a " << candidates.width << "x" << candidates.height << " image";
+    throw std::invalid_argument(os.str());
+  }
+  const int w = pixels.width, h = pixels.height;
+  auto check = [&](const cv::Point& p) {
+    if (p.x < 0 || p.y < 0 || p.x >= w || p.y >= h) {
+      std::ostringstream os;
+      os << "GrowClusterTops: pixel (" << p.x << ", " << p.y << ") is outside the " << w << "x"
+         << h << " image";
+      throw std::invalid_argument(os.str());
+    }
+  };
+  // Depth of each candidate pixel (NaN = may not join), and the output membership.
+  cv::Mat depth(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  for (std::size_t i = 0; i < candidates.pixels.size(); ++i) {
+    check(candidates.pixels[i]);
+    depth.at<float>(candidates.pixels[i]) = candidates.depth_m[i];
+  }
+  std::vector<double> top(static_cast<std::size_t>(std::max(0, clusters.num_clusters)),
+                          std::numeric_limits<double>::infinity());
+  std::vector<std::vector<int>> seeds(top.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const int label = clusters.labels[i];
+    if (label == Clusters::kNoise) continue;
+    if (label < 0 || label >= clusters.num_clusters) {
+      std::ostringstream os;
+      os << "GrowClusterTops: label " << label << " of pixel " << i << " is not -1 or in [0, "
+         << clusters.num_clusters << ")";
+      throw std::invalid_argument(os.str());
+    }
+    check(pixels.pixels[i]);
+    top[label] = std::min(top[label], double(pixels.depth_m[i]));
+    seeds[label].push_back(pixels.pixels[i].y * w + pixels.pixels[i].x);
+  }
+  cv::Mat out_depth(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  for (std::size_t i = 0; i < n; ++i) {
+    if (clusters.labels[i] != Clusters::kNoise) out_depth.at<float>(pixels.pixels[i]) = pixels.depth_m[i];
+  }
+  // One flood fill per cluster; `stamp` marks the pixels this cluster's fill has visited.
+  std::vector<int> stamp(static_cast<std::size_t>(w) * h, -1);
+  std::vector<int> queue;
+  for (std::size_t c = 0; c < seeds.size(); ++c) {
+    const double limit = top[c] + band_m;
+    queue.clear();
+    for (int idx : seeds[c]) {
+      if (stamp[idx] == int(c)) continue;
+      stamp[idx] = int(c);
+      queue.push_back(idx);
+    }
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const int idx = queue[q];
+      const int u = idx % w, v = idx / w;
+      const int nb[4][2] = {{u - 1, v}, {u + 1, v}, {u, v - 1}, {u, v + 1}};
+      for (const auto& p : nb) {
+        if (p[0] < 0 || p[1] < 0 || p[0] >= w || p[1] >= h) continue;
+        const int j = p[1] * w + p[0];
+        if (stamp[j] == int(c)) continue;
+        const float d = depth.at<float>(p[1], p[0]);
+        if (!(d <= limit)) continue;  // not a candidate (NaN), or too deep
+        stamp[j] = int(c);
+        out_depth.at<float>(p[1], p[0]) = d;
+        queue.push_back(j);
+      }
+    }
+  }
+  PixelSet out;
+  out.width = w;
+  out.height = h;
+  out.num_valid = candidates.num_valid;
+  out.threshold_m = 0.0;
+  for (int v = 0; v < h; ++v) {
+    const float* row = out_depth.ptr<float>(v);
+    for (int u = 0; u < w; ++u) {
+      if (std::isnan(row[u])) continue;
+      out.pixels.emplace_back(u, v);
+      out.depth_m.push_back(row[u]);
+      out.threshold_m = std::max(out.threshold_m, double(row[u]));
+    }
+  }
+  return out;
+}
 
 void CandidateOptions::Validate() const {
   if (num_angles < 1 || num_angles > 3600) {

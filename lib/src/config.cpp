@@ -79,6 +79,9 @@ class ConfigReader {
   std::string String(const YAML::Node& n, const std::string& k) const {
     return Scalar<std::string>(n, k, "a string");
   }
+  bool Bool(const YAML::Node& n, const std::string& k) const {
+    return Scalar<bool>(n, k, "true or false");
+  }
 
   // Calls `field(name, value, path)` for every entry of the map `node`; unknown keys (not in
   // `known`), duplicate keys and non-scalar keys are errors naming the path.
@@ -107,8 +110,8 @@ class ConfigReader {
 
   void Read(const YAML::Node& root, PlannerOptions& o) const {
     ForEach(root, "",
-            {"method", "seed", "grasps_per_cluster", "filter", "dbscan", "candidates", "ddi",
-             "evaluator", "modifier", "reach"},
+            {"method", "seed", "grasps_per_cluster", "filter", "dbscan", "regions", "candidates",
+             "ddi", "evaluator", "modifier", "reach"},
             [&](const std::string& name, const YAML::Node& v, const std::string& path) {
               if (name == "method") {
                 try {
@@ -124,6 +127,11 @@ class ConfigReader {
                 ReadFilter(v, path, o.filter);
               } else if (name == "dbscan") {
                 ReadDbscan(v, path, o.dbscan);
+              } else if (name == "regions") {
+                ForEach(v, path, {"top_band_m"},
+                        [&](const std::string&, const YAML::Node& x, const std::string& p) {
+                          o.regions.top_band_m = Number(x, p);
+                        });
               } else if (name == "candidates") {
                 ForEach(v, path, {"num_angles"},
                         [&](const std::string&, const YAML::Node& x, const std::string& p) {
@@ -139,12 +147,14 @@ class ConfigReader {
               } else if (name == "modifier") {
                 ReadModifier(v, path, o.modifier);
               } else if (name == "reach") {
-                ForEach(v, path, {"k", "min_grip_depth_m"},
+                ForEach(v, path, {"k", "min_grip_depth_m", "max_grip_depth_m"},
                         [&](const std::string& key, const YAML::Node& x, const std::string& p) {
                           if (key == "k") {
                             o.reach.k = Number(x, p);
-                          } else {
+                          } else if (key == "min_grip_depth_m") {
                             o.reach.min_grip_depth_m = Number(x, p);
+                          } else {
+                            o.reach.max_grip_depth_m = Number(x, p);
                           }
                         });
               }
@@ -167,10 +177,12 @@ class ConfigReader {
             });
   }
   void ReadEvaluator(const YAML::Node& node, const std::string& prefix, EvaluatorOptions& o) const {
-    ForEach(node, prefix, {"max_opening_m", "c_px", "sample_step_px", "gmm_mode", "gmm"},
+    ForEach(node, prefix,
+            {"max_opening_m", "c_px", "c_fraction", "sample_step_px", "gmm_mode", "gmm"},
             [&](const std::string& name, const YAML::Node& v, const std::string& path) {
               if (name == "max_opening_m") o.max_opening_m = Number(v, path);
               if (name == "c_px") o.c_px = Number(v, path);
+              if (name == "c_fraction") o.c_fraction = Number(v, path);
               if (name == "sample_step_px") o.sample_step_px = Number(v, path);
               if (name == "gmm_mode") {
                 const std::string mode = String(v, path);
@@ -193,8 +205,9 @@ class ConfigReader {
             });
   }
   void ReadModifier(const YAML::Node& node, const std::string& prefix, ModifierOptions& o) const {
-    ForEach(node, prefix, {"margin_m", "max_opening_m", "fixed_width_m"},
+    ForEach(node, prefix, {"margin_m", "max_opening_m", "fixed_width_m", "skip_too_wide"},
             [&](const std::string& name, const YAML::Node& v, const std::string& path) {
+              if (name == "skip_too_wide") o.skip_too_wide = Bool(v, path);
               if (name == "margin_m") o.margin_m = Number(v, path);
               if (name == "max_opening_m") o.max_opening_m = Number(v, path);
               if (name == "fixed_width_m") o.fixed_width_m = Number(v, path);
@@ -263,6 +276,9 @@ std::string ToYaml(const PlannerOptions& o) {
      << "dbscan:\n"
      << "  eps_px: " << YamlNumber(o.dbscan.eps_px) << "  # (0, 100]\n"
      << "  min_samples: " << o.dbscan.min_samples << "  # >= 1\n"
+     << "regions:\n"
+     << "  top_band_m: " << YamlNumber(o.regions.top_band_m)
+     << "  # keep each cluster's top this deep and re-cluster, 0 (off) or (0, 1]\n"
      << "candidates:\n"
      << "  num_angles: " << o.candidates.num_angles << "  # n, 1..3600\n"
      << "ddi:\n"
@@ -270,6 +286,8 @@ std::string ToYaml(const PlannerOptions& o) {
      << "evaluator:\n"
      << "  max_opening_m: " << YamlNumber(o.evaluator.max_opening_m) << "  # > 0\n"
      << "  c_px: " << YamlNumber(o.evaluator.c_px) << "  # c of eq. 4, > 0\n"
+     << "  c_fraction: " << YamlNumber(o.evaluator.c_fraction)
+     << "  # c = c_fraction * x_l instead, 0 (off) or (0, 1]\n"
      << "  sample_step_px: " << YamlNumber(o.evaluator.sample_step_px) << "  # (0, 10]\n"
      << "  gmm_mode: " << GmmModeName(o.evaluator.gmm_mode) << "  # points2d | weighted1d\n"
      << "  gmm:\n"
@@ -281,10 +299,14 @@ std::string ToYaml(const PlannerOptions& o) {
      << "  max_opening_m: " << YamlNumber(o.modifier.max_opening_m) << "  # > 0\n"
      << "  fixed_width_m: " << YamlNumber(o.modifier.fixed_width_m)
      << "  # 0 = fitted width, else (0, max_opening_m]\n"
+     << "  skip_too_wide: " << (o.modifier.skip_too_wide ? "true" : "false")
+     << "  # DBP: skip candidates whose cluster is wider than the opening\n"
      << "reach:\n"
      << "  k: " << YamlNumber(o.reach.k) << "  # k of eq. 6, [0, 10]\n"
      << "  min_grip_depth_m: " << YamlNumber(o.reach.min_grip_depth_m)
-     << "  # fingers at least this far below the top, [0, 1]; 0 = eq. 6 alone\n";
+     << "  # fingers at least this far below the top, [0, 1]; 0 = eq. 6 alone\n"
+     << "  max_grip_depth_m: " << YamlNumber(o.reach.max_grip_depth_m)
+     << "  # fingers at most this far below the top, 0 (off) or [min_grip_depth_m, 1]\n";
   return os.str();
 }
 

@@ -135,6 +135,9 @@ void EvaluatorOptions::Validate() const {
     Fail(Describe("evaluator.max_opening_m", "in (0, 1] m", max_opening_m));
   }
   if (!(c_px > 0.0 && c_px <= 1e5)) Fail(Describe("evaluator.c_px", "in (0, 1e5] px", c_px));
+  if (!(c_fraction == 0.0 || (c_fraction > 0.0 && c_fraction <= 1.0))) {
+    Fail(Describe("evaluator.c_fraction", "0 (off) or in (0, 1]", c_fraction));
+  }
   if (!(sample_step_px > 0.0 && sample_step_px <= 10.0)) {
     Fail(Describe("evaluator.sample_step_px", "in (0, 10] px", sample_step_px));
   }
@@ -261,7 +264,8 @@ CostTerms EvaluateProfile(const Profile& profile, double x_l_px, const Evaluator
   const double h_max = MaxOf3(terms.h);
   terms.d_h = h_max > 0.0 ? std::abs(terms.h[1] - std::min(terms.h[0], terms.h[2])) / h_max : 0.0;
   terms.x_d = terms.x[2] - terms.x[0];
-  terms.w_c = WidthIndex(terms.x_d, options.c_px, x_l_px);
+  const double c_px = options.c_fraction > 0.0 ? options.c_fraction * x_l_px : options.c_px;
+  terms.w_c = WidthIndex(terms.x_d, c_px, x_l_px);
   // e = d_p w_c / d_h, written so that 0 * inf never yields NaN.
   if (!(terms.d_h > 0.0) || std::isinf(terms.w_c)) {
     terms.e = kInf;

@@ -112,6 +112,7 @@ void PlannerOptions::Validate() const {
   }
   filter.Validate();
   dbscan.Validate();
+  regions.Validate();
   candidates.Validate();
   ddi.Validate();
   evaluator.Validate();
@@ -155,6 +156,18 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
 
   t = Clock::now();
   diag.clusters = Cluster(diag.kept.pixels, width, height, options.dbscan);
+  if (options.regions.top_band_m > 0.0 && diag.clusters.num_clusters > 0) {
+    // Each cluster becomes the top band of its object (RegionOptions): grow, cluster, cut,
+    // cluster.
+    DepthFilterOptions all = options.filter;
+    all.keep_fraction = 1.0;
+    const PixelSet candidates = FilterDepth(depth_m, input.workspace, all, input.background_m);
+    const double band = options.regions.top_band_m;
+    diag.kept = GrowClusterTops(diag.kept, diag.clusters, candidates, band);
+    diag.clusters = Cluster(diag.kept.pixels, width, height, options.dbscan);
+    diag.kept = KeepClusterTops(diag.kept, diag.clusters, band);
+    diag.clusters = Cluster(diag.kept.pixels, width, height, options.dbscan);
+  }
   result.timing_ms["dbscan"] = MsSince(t);
 
   t = Clock::now();
@@ -226,14 +239,34 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
       return BetterCandidate(diag.candidates[a], diag.candidates[b], diag.regions);
     });
     std::vector<int> taken(diag.regions.size(), 0);
+    std::vector<Choice> too_wide;  // modifier.skip_too_wide: the skipped ones, best first
     for (int i : order) {
       const ScoredCandidate& s = diag.candidates[i];
       if (!std::isfinite(s.terms.e)) break;  // sorted: every later one is infinite too
       int& n = taken[s.candidate.region_index];
       if (n >= options.grasps_per_cluster) continue;
+      const Choice choice{s.candidate.region_index, s.candidate.angle_index,
+                          s.candidate.angle_deg, s.terms.e, s.terms};
+      if (options.modifier.skip_too_wide) {
+        const Region& region = diag.regions[s.candidate.region_index];
+        const ModifiedGrasp m = ModifyGrasp(diag.labels, region, region.centroid_px,
+                                            s.candidate.angle_deg, fx, options.modifier);
+        if (m.clamped) {
+          too_wide.push_back(choice);
+          continue;
+        }
+      }
       ++n;
-      choices.push_back({s.candidate.region_index, s.candidate.angle_index, s.candidate.angle_deg,
-                         s.terms.e, s.terms});
+      choices.push_back(choice);
+    }
+    if (choices.empty() && !too_wide.empty()) {
+      // Every finite candidate is too wide: the paper's clamped grasps, best per cluster.
+      for (const Choice& c : too_wide) {
+        int& n = taken[c.region_index];
+        if (n >= options.grasps_per_cluster) continue;
+        ++n;
+        choices.push_back(c);
+      }
     }
     result.timing_ms["evaluate"] = MsSince(t);
     if (choices.empty()) {

@@ -37,6 +37,13 @@ void ReachOptions::Validate() const {
   if (!(std::isfinite(min_grip_depth_m) && min_grip_depth_m >= 0.0 && min_grip_depth_m <= 1.0)) {
     Bad("reach.min_grip_depth_m", min_grip_depth_m, "in [0, 1]");
   }
+  if (!(std::isfinite(max_grip_depth_m) &&
+        (max_grip_depth_m == 0.0 ||
+         (max_grip_depth_m >= min_grip_depth_m && max_grip_depth_m <= 1.0)))) {
+    std::ostringstream os;
+    os << "0 (off) or in [reach.min_grip_depth_m = " << min_grip_depth_m << ", 1]";
+    Bad("reach.max_grip_depth_m", max_grip_depth_m, os.str());
+  }
 }
 
 ModifiedGrasp ModifyGrasp(const cv::Mat& labels, const Region& region, cv::Point2d center_px,
@@ -133,8 +140,13 @@ double ReachDepth(const Region& region, const ReachOptions& options) {
        << " and " << region.max_depth_m;
     throw std::invalid_argument(os.str());
   }
-  return std::max(region.max_depth_m + options.k * (region.max_depth_m - region.min_depth_m),
-                  region.min_depth_m + options.min_grip_depth_m);
+  const double h =
+      std::max(region.max_depth_m + options.k * (region.max_depth_m - region.min_depth_m),
+               region.min_depth_m + options.min_grip_depth_m);
+  if (options.max_grip_depth_m > 0.0) {
+    return std::min(h, region.min_depth_m + options.max_grip_depth_m);
+  }
+  return h;
 }
 
 }  // namespace dbp

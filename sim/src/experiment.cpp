@@ -17,8 +17,11 @@
 #include <thread>
 #include <tuple>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "dbp/config.h"
 #include "dbp/io.h"
+#include "dbp/overlay.h"
 #include "dbp/sim/plots.h"
 
 #ifndef DBP_SCENARIOS_DIR
@@ -800,6 +803,13 @@ std::string SummaryToMarkdown(const SweepSummary& summary) {
 // ---------------------------------------------------------------------------------------------
 // Preparing and running
 
+std::string DefaultPlannerConfigPath(const Scenario& scenario) {
+  const fs::path path =
+      fs::path(DBP_SCENARIOS_DIR).parent_path() / "planners" / (scenario.name + ".yaml");
+  std::error_code ec;
+  return fs::is_regular_file(path, ec) ? path.string() : std::string();
+}
+
 SweepPlan PrepareSweep(const SweepOptions& options) {
   options.Validate();
   SweepPlan plan;
@@ -815,12 +825,7 @@ SweepPlan PrepareSweep(const SweepOptions& options) {
     planner = ParsePlannerConfig(plan.scenario.planner_yaml, where);
   }
   std::string config = options.config_path;
-  if (config.empty()) {
-    const fs::path fallback =
-        fs::path(DBP_SCENARIOS_DIR).parent_path() / "planners" / (plan.scenario.name + ".yaml");
-    std::error_code ec;
-    if (fs::is_regular_file(fallback, ec)) config = fallback.string();
-  }
+  if (config.empty()) config = DefaultPlannerConfigPath(plan.scenario);
   if (!config.empty()) planner = LoadPlannerConfig(config, planner);
   plan.config_source = config;
   plan.planner = planner;
@@ -884,6 +889,17 @@ PopulatedScene Populate(const SweepPlan& plan, uint64_t seed) {
   return p;
 }
 
+// `text` with every character but letters, digits, '-' and '.' replaced by '_'.
+std::string FileNamePart(const std::string& text) {
+  std::string out = text;
+  for (char& ch : out) {
+    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') ||
+                    (ch >= '0' && ch <= '9') || ch == '-' || ch == '.';
+    if (!ok) ch = '_';
+  }
+  return out.empty() ? "_" : out;
+}
+
 // One round of `cell` on the populated scene, in a World of its own restored from the snapshot
 // (World::Restore gives bit-identical poses, and RunRound rebuilds the dynamics world before every
 // trial anyway, so this is the round `dbp-sim trial` runs on a freshly populated world).
@@ -899,15 +915,31 @@ TaskOutput RunCell(const SweepPlan& plan, const SweepPlan::Cell& cell, uint64_t 
   const PopulateReport& populate = populated.report;
   const double populate_ms = populate_share_ms + restore_ms;
 
+  RoundOptions round_options = cell.round;
+  if (!plan.options.frames_dir.empty()) {
+    const std::string stem =
+        FileNamePart(plan.scenario.name) + "_" + FileNamePart(cell.method.name) + "_" +
+        FileNamePart(cell.variant) + "_s" + std::to_string(seed) + "_a";
+    const std::string dir = plan.options.frames_dir;
+    round_options.on_attempt = [stem, dir](const Attempt& a, const Frame& frame,
+                                           const PlanResult& result) {
+      const std::string path = (std::filesystem::path(dir) /
+                                (stem + std::to_string(a.index) + "_" +
+                                 ToString(a.trial.outcome) + ".png"))
+                                   .string();
+      const cv::Mat image = DrawOverlay(frame.depth_m, frame.intrinsics, result);
+      if (!cv::imwrite(path, image)) throw IoError(path + ": could not write the frame");
+    };
+  }
   RoundResult round;
   std::vector<ExternalPlanResult> calls;
   if (cell.method.external) {
-    ExternalRoundResult r = RunExternalRound(world, gripper, cell.round, cell.method.command,
+    ExternalRoundResult r = RunExternalRound(world, gripper, round_options, cell.method.command,
                                              plan.options.external, seed);
     round = std::move(r.round);
     calls = std::move(r.calls);
   } else {
-    round = RunRound(world, gripper, cell.round, seed);
+    round = RunRound(world, gripper, round_options, seed);
   }
 
   TaskOutput out;
@@ -981,6 +1013,14 @@ SweepResult RunSweep(const SweepPlan& plan, const ProgressCallback& progress) {
   SweepResult result;
   const std::size_t rounds = plan.seeds.size() * plan.cells.size();
   if (rounds == 0) return result;
+  if (!plan.options.frames_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(plan.options.frames_dir, ec);
+    if (ec || !std::filesystem::is_directory(plan.options.frames_dir)) {
+      throw IoError(plan.options.frames_dir + ": cannot create the frames directory: " +
+                    ec.message());
+    }
+  }
   // One gripper model for every worker: plain data, only read.
   const GripperModel gripper = SceneGripper(BuildScene(plan.scenario, plan.seeds.front()));
 

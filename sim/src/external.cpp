@@ -446,6 +446,7 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
     t0 = Clock::now();
     attempt.trial = RunTrial(world.dynamics_world(), gripper, attempt.world_grasp, trial_options);
     attempt.trial_ms = MsSince(t0);
+    if (options.on_attempt) options.on_attempt(attempt, frame, call.plan);
 
     if (attempt.trial.outcome == TrialOutcome::kSuccess) {
       for (int id : attempt.trial.held_ids) {

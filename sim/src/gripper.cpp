@@ -629,6 +629,7 @@ std::vector<GripperContact> Gripper::SolverContacts(double tolerance_m) const {
       c.other = other->getUserIndex();
       c.distance_m = cp.getDistance();
       c.p_W = 0.5 * (Eig(cp.getPositionWorldOnA()) + Eig(cp.getPositionWorldOnB()));
+      c.impulse_ns = cp.getAppliedImpulse();
       out.push_back(c);
     }
   }

@@ -151,6 +151,7 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
     t0 = Clock::now();
     attempt.trial = RunTrial(world.dynamics_world(), gripper, attempt.world_grasp, trial_options);
     attempt.trial_ms = MsSince(t0);
+    if (options.on_attempt) options.on_attempt(attempt, frame, plan);
 
     if (attempt.trial.outcome == TrialOutcome::kSuccess) {
       for (int id : attempt.trial.held_ids) {

@@ -235,10 +235,13 @@ void TrialOptions::Validate() const {
                                 Num(*start_height_m));
   }
   if (on_descent_contact != DescentContactPolicy::kStop &&
-      on_descent_contact != DescentContactPolicy::kAbort) {
-    throw std::invalid_argument("trial.on_descent_contact must be kStop or kAbort, got " +
+      on_descent_contact != DescentContactPolicy::kAbort &&
+      on_descent_contact != DescentContactPolicy::kPush) {
+    throw std::invalid_argument("trial.on_descent_contact must be kStop, kAbort or kPush, got " +
                                 std::to_string(static_cast<int>(on_descent_contact)));
   }
+  CheckRange("descent_speed_mps", descent_speed_mps, 0.0, 1.0, true);
+  CheckRange("push_force_limit_n", push_force_limit_n, 0.0, 1e4, true);
   CheckRange("floor_contact_height_m", floor_contact_height_m, 0.0, 0.05);
   CheckRange("closing_speed_mps", closing_speed_mps, 0.0, 10.0, true);
   CheckRange("grip_force_n", grip_force_n, 0.0, 1e4);
@@ -375,9 +378,16 @@ TrialResult RunTrial(btMultiBodyDynamicsWorld& world, const GripperModel& model,
     }
     break;
   }
-  r.stop_z_m = z;
-  gripper.SetPose(TopDownPose({grasp.p_WG.x(), grasp.p_WG.y(), z}, grasp.yaw_rad));
-  const std::string blocked_reason =
+  const bool push = options.on_descent_contact == DescentContactPolicy::kPush;
+  // Only a contact with something other than the floor starts a push (finger tips touching
+  // down end the descent as usual).
+  const bool push_on = push && r.descent_blocked && z > grasp.p_WG.z();
+  if (!push_on) {
+    r.stop_z_m = z;
+    gripper.SetPose(TopDownPose({grasp.p_WG.x(), grasp.p_WG.y(), z}, grasp.yaw_rad));
+  }
+  if (push_on) r.descent_blocked = false;  // decided by the push below
+  std::string blocked_reason =
       r.descent_blocked ? "the descent stopped at z = " + Mm(z) + ", " +
                               Mm(z - grasp.p_WG.z()) + " above the reach, on contact: " +
                               DescribeContacts(r.contacts)
@@ -387,12 +397,21 @@ TrialResult RunTrial(btMultiBodyDynamicsWorld& world, const GripperModel& model,
   }
 
   // Objects near the gripper's path take part in the physics (awake); by option the others are
-  // held fixed for the trial and given back afterwards.
+  // held fixed for the trial and given back afterwards. With a push still to come the path runs
+  // down to the reach.
   Freezer freezer(world);
   {
     Box region;
-    for (int part : {kPalmUserIndex, kLeftFingerUserIndex, kRightFingerUserIndex}) {
-      region.Grow(BoundsOf(gripper.collider(part)));
+    auto grow = [&] {
+      for (int part : {kPalmUserIndex, kLeftFingerUserIndex, kRightFingerUserIndex}) {
+        region.Grow(BoundsOf(gripper.collider(part)));
+      }
+    };
+    grow();
+    if (push_on) {
+      gripper.SetPose(TopDownPose(grasp.p_WG, grasp.yaw_rad));
+      grow();
+      gripper.SetPose(TopDownPose({grasp.p_WG.x(), grasp.p_WG.y(), z}, grasp.yaw_rad));
     }
     region.hi.z() += options.lift_height_m;
     region.Pad(options.dynamic_margin_m);
@@ -404,6 +423,51 @@ TrialResult RunTrial(btMultiBodyDynamicsWorld& world, const GripperModel& model,
       }
     }
     r.frozen_objects = static_cast<int>(freezer.count());
+  }
+
+  // 2b. kPush: move on to the reach with the physics stepped, under the force guard.
+  if (push_on) {
+    const double dz = options.descent_speed_mps * dt;
+    const int steps = std::max(1, static_cast<int>(std::ceil((z - grasp.p_WG.z()) / dz - 1e-9)));
+    const double z_first = z;
+    double z_at = z;
+    r.contacts.clear();
+    for (int k = 1; k <= steps; ++k) {
+      const double zk = z_first - (z_first - grasp.p_WG.z()) * k / steps;
+      gripper.MoveTo(TopDownPose({grasp.p_WG.x(), grasp.p_WG.y(), zk}, grasp.yaw_rad), dt);
+      StepWorld(world, dt);
+      ++r.steps;
+      z_at = zk;
+      std::vector<GripperContact> contacts = gripper.SolverContacts(0.0);
+      double impulse = 0.0;
+      bool wall = false, floor = false;
+      for (const GripperContact& c : contacts) {
+        if (c.other == 0 && c.p_W.z() <= options.floor_contact_height_m) {
+          floor = true;
+          continue;
+        }
+        impulse += std::max(0.0, c.impulse_ns);
+        if (c.other == 0) wall = true;
+      }
+      const double force = impulse / dt;
+      if (floor && !wall && !(force > options.push_force_limit_n)) {
+        r.contacts = std::move(contacts);
+        break;  // the finger tips touched down: a normal stop
+      }
+      if (wall || force > options.push_force_limit_n) {
+        r.descent_blocked = true;
+        r.contacts = std::move(contacts);
+        std::ostringstream why;
+        why << "the descent stopped at z = " << Mm(zk) << ", " << Mm(zk - grasp.p_WG.z())
+            << " above the reach, " << (wall ? "on the container" : "on the force guard")
+            << " (" << Num(force, 3) << " N): " << DescribeContacts(r.contacts);
+        blocked_reason = why.str();
+        break;
+      }
+    }
+    z = z_at;
+    r.stop_z_m = z;
+    gripper.Stop();
   }
 
   // 3. Close until the fingers stall: slowly, so the stalled motor stays under its force cap.

@@ -40,6 +40,7 @@ struct RunArgs {
   double external_timeout_s = ExternalOptions().timeout_s;
   std::string external_dir;
   bool keep_external = false;
+  std::string frames;
   std::string progress = "auto";
   std::string out;
 };
@@ -122,6 +123,7 @@ int RunSweepCommand(const RunArgs& args, const std::string& command_line) {
   options.external.timeout_s = args.external_timeout_s;
   options.external.work_dir = args.external_dir;
   options.external.keep_files = args.keep_external;
+  options.frames_dir = args.frames;
   if (args.out.empty()) throw std::invalid_argument("--out: must not be empty");
   if (std::filesystem::exists(args.out) && !std::filesystem::is_directory(args.out)) {
     throw std::invalid_argument("--out: '" + args.out + "' exists and is not a directory");
@@ -234,6 +236,8 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
                   "Make external planners' per-attempt directories here (default $TMPDIR)");
   cmd->add_flag("--keep-external-files", args->keep_external,
                 "Keep external planners' per-attempt directories (inputs, answer, stdout, stderr)");
+  cmd->add_option("--frames", args->frames,
+                  "Save every attempt's frame with the plan drawn over it (PNG) in this directory");
   cmd->add_option("--progress", args->progress,
                   "Progress on stderr: auto (a bar on a terminal, a line every 10 s otherwise), "
                   "bar, lines or none")

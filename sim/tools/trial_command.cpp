@@ -8,6 +8,7 @@
 
 #include "dbp/config.h"
 #include "dbp/io.h"
+#include "dbp/sim/experiment.h"
 #include "dbp/sim/round.h"
 #include "dbp/sim/scenario.h"
 
@@ -42,7 +43,9 @@ int RunTrialCommand(const TrialArgs& args) {
     options.planner =
         ParsePlannerConfig(scenario.planner_yaml, scenario.source + " (planner section)");
   }
-  if (!args.config_path.empty()) options.planner = LoadPlannerConfig(args.config_path, options.planner);
+  const std::string config =
+      args.config_path.empty() ? DefaultPlannerConfigPath(scenario) : args.config_path;
+  if (!config.empty()) options.planner = LoadPlannerConfig(config, options.planner);
   options.planner.method = ParseMethod(args.method, "--method");
   options.noise.models = ParseNoiseModels(args.noise, "--noise");
   options.max_attempts = args.max_attempts;

@@ -1,4 +1,6 @@
 #include "dbp/candidates.h"
+#include "dbp/dbscan.h"
+#include "dbp/filter.h"
 
 #include <algorithm>
 #include <cmath>
@@ -324,6 +326,85 @@ TEST(CandidatesPipelineTest, TwoBoxTopsGiveTwoRegions) {
   EXPECT_EQ(labels.at<int32_t>(27, 24), 0);
   EXPECT_EQ(labels.at<int32_t>(64, 75), 1);
   EXPECT_EQ(labels.at<int32_t>(5, 5), -1);
+}
+
+TEST(KeepClusterTopsTest, KeepsEachClustersBandAndDropsNoise) {
+  const Small s;
+  // Cluster 0's top is 0.4 m: a 0.15 m band keeps 0.5 and 0.4, drops 0.6 and 0.7. Cluster 1's
+  // top is 0.8 m: both of its pixels are within 0.15 m. The noise point goes.
+  const PixelSet top = KeepClusterTops(s.pixels, s.clusters, 0.15);
+  EXPECT_EQ(top.pixels, (std::vector<cv::Point>{{1, 1}, {3, 2}, {7, 5}, {8, 6}}));
+  EXPECT_EQ(top.depth_m, (std::vector<float>{0.5f, 0.4f, 0.9f, 0.8f}));
+  EXPECT_EQ(top.width, 10);
+  EXPECT_EQ(top.height, 8);
+  EXPECT_FLOAT_EQ(static_cast<float>(top.threshold_m), 0.9f);
+}
+
+TEST(KeepClusterTopsTest, RejectsBadInput) {
+  Small s;
+  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { KeepClusterTops(s.pixels, s.clusters, 0.0); }),
+                       "band_m"));
+  EXPECT_THROW(KeepClusterTops(s.pixels, s.clusters, std::nan("")), std::invalid_argument);
+  s.clusters.labels[2] = 5;
+  EXPECT_TRUE(Contains(
+      InvalidArgumentMessage([&] { KeepClusterTops(s.pixels, s.clusters, 0.1); }), "label 5"));
+  s.clusters.labels.pop_back();
+  EXPECT_THROW(KeepClusterTops(s.pixels, s.clusters, 0.1), std::invalid_argument);
+}
+
+TEST(RegionOptionsTest, DefaultIsOffAndRangeIsChecked) {
+  EXPECT_EQ(RegionOptions().top_band_m, 0.0);
+  EXPECT_NO_THROW(RegionOptions().Validate());
+  for (double bad : {-0.01, 1.5, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    RegionOptions o;
+    o.top_band_m = bad;
+    EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { o.Validate(); }), "regions.top_band_m"))
+        << bad;
+  }
+}
+
+// A can lying on the floor seen from above: a ridge 20 px long and 3 px wide at 0.60 m (all that
+// a global cut at 0.61 m keeps), its shoulders 0.63 m out to 10 px either side of the ridge, and
+// a lower box beside it at 0.70 m touching it. Growing the ridge by a 0.04 m band takes the
+// shoulders (the can's whole width) and not the box.
+TEST(GrowClusterTopsTest, GrowsASliverToItsObjectsTopAndStopsAtTheBand) {
+  cv::Mat depth = test::FlatDepth(60, 40, 0.8f);
+  test::AddBoxTop(depth, 10, 9, 30, 30, 0.63f);   // the can's shoulders: v in [9, 30)
+  test::AddBoxTop(depth, 10, 18, 30, 21, 0.60f);  // the ridge: v in [18, 21)
+  test::AddBoxTop(depth, 30, 9, 45, 30, 0.70f);   // the lower box, touching at u = 30
+  const cv::Mat background = test::FlatDepth(60, 40, 0.8f);
+  DepthFilterOptions all;
+  all.keep_fraction = 1.0;
+  const PixelSet candidates = FilterDepth(depth, Workspace(), all, background);
+  DepthFilterOptions cut;
+  cut.keep_fraction = 60.0 / candidates.pixels.size();  // the ridge only
+  const PixelSet kept = FilterDepth(depth, Workspace(), cut, background);
+  ASSERT_EQ(kept.pixels.size(), 60u);
+  const Clusters ridge = Cluster(kept.pixels, kept.width, kept.height, DbscanOptions());
+  ASSERT_EQ(ridge.num_clusters, 1);
+
+  const PixelSet grown = GrowClusterTops(kept, ridge, candidates, 0.04);
+  EXPECT_EQ(grown.pixels.size(), 20u * 21u);  // the can's whole top, 20 x 21 px
+  for (std::size_t i = 0; i < grown.pixels.size(); ++i) {
+    EXPECT_LT(grown.pixels[i].x, 30) << i;
+    EXPECT_LE(grown.depth_m[i], 0.63f) << i;
+  }
+  EXPECT_TRUE(std::is_sorted(grown.pixels.begin(), grown.pixels.end(),
+                             [](const cv::Point& a, const cv::Point& b) {
+                               return a.y != b.y ? a.y < b.y : a.x < b.x;
+                             }));
+  // A band reaching 0.70 m takes the box too.
+  EXPECT_EQ(GrowClusterTops(kept, ridge, candidates, 0.11).pixels.size(), 20u * 21u + 15u * 21u);
+}
+
+TEST(GrowClusterTopsTest, RejectsMismatchedImages) {
+  const Small s;
+  PixelSet other = s.pixels;
+  other.width = 11;
+  EXPECT_TRUE(Contains(
+      InvalidArgumentMessage([&] { GrowClusterTops(s.pixels, s.clusters, other, 0.1); }),
+      "11x8"));
+  EXPECT_THROW(GrowClusterTops(s.pixels, s.clusters, s.pixels, -1.0), std::invalid_argument);
 }
 
 TEST(KthSmallestTest, MatchesNthElement) {

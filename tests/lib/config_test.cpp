@@ -38,6 +38,10 @@ void ExpectSameOptions(const PlannerOptions& a, const PlannerOptions& b) {
   EXPECT_EQ(a.modifier.fixed_width_m, b.modifier.fixed_width_m);
   EXPECT_EQ(a.reach.k, b.reach.k);
   EXPECT_EQ(a.reach.min_grip_depth_m, b.reach.min_grip_depth_m);
+  EXPECT_EQ(a.reach.max_grip_depth_m, b.reach.max_grip_depth_m);
+  EXPECT_EQ(a.regions.top_band_m, b.regions.top_band_m);
+  EXPECT_EQ(a.evaluator.c_fraction, b.evaluator.c_fraction);
+  EXPECT_EQ(a.modifier.skip_too_wide, b.modifier.skip_too_wide);
 }
 
 // Expects ParsePlannerConfig to throw std::invalid_argument whose message has every part.
@@ -76,16 +80,18 @@ filter: {keep_fraction: 0.05, background_tolerance_m: 0.02}
 dbscan:
   eps_px: 12.5
   min_samples: 7
+regions: {top_band_m: 0.05}
 candidates: {num_angles: 36}
 ddi: {window: 5}
 evaluator:
   max_opening_m: 0.1
   c_px: 60
+  c_fraction: 0.7
   sample_step_px: 0.5
   gmm_mode: weighted1d
   gmm: {max_iterations: 50, tolerance: 1e-8, variance_floor: 0.01}
-modifier: {margin_m: 0.005, max_opening_m: 0.08, fixed_width_m: 0.04}
-reach: {k: 1, min_grip_depth_m: 0.02}
+modifier: {margin_m: 0.005, max_opening_m: 0.08, fixed_width_m: 0.04, skip_too_wide: true}
+reach: {k: 1, min_grip_depth_m: 0.02, max_grip_depth_m: 0.05}
 )";
   const PlannerOptions o = ParsePlannerConfig(yaml, "all.yaml");
   EXPECT_EQ(o.method, Method::kRandom);
@@ -109,6 +115,10 @@ reach: {k: 1, min_grip_depth_m: 0.02}
   EXPECT_EQ(o.modifier.fixed_width_m, 0.04);
   EXPECT_EQ(o.reach.k, 1.0);
   EXPECT_EQ(o.reach.min_grip_depth_m, 0.02);
+  EXPECT_EQ(o.reach.max_grip_depth_m, 0.05);
+  EXPECT_EQ(o.regions.top_band_m, 0.05);
+  EXPECT_EQ(o.evaluator.c_fraction, 0.7);
+  EXPECT_TRUE(o.modifier.skip_too_wide);
 }
 
 TEST(ConfigTest, MissingKeysKeepTheBase) {
@@ -161,6 +171,9 @@ TEST(ConfigTest, OutOfRangeValuesAreRefusedByValidate) {
   ExpectConfigError("candidates: {num_angles: 0}\n", {"candidates.num_angles", "0"});
   ExpectConfigError("reach: {k: -1}\n", {"reach.k", "-1"});
   ExpectConfigError("reach: {min_grip_depth_m: -0.5}\n", {"reach.min_grip_depth_m", "-0.5"});
+  ExpectConfigError("modifier: {skip_too_wide: maybe}\n", {"modifier.skip_too_wide", "maybe"});
+  ExpectConfigError("regions: {top_band_m: 2}\n", {"regions.top_band_m", "2"});
+  ExpectConfigError("regions: {band: 2}\n", {"regions.band", "unknown key"});
   ExpectConfigError("evaluator: {c_px: .inf}\n", {"evaluator.c_px", "inf"});
 }
 

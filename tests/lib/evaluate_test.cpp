@@ -114,6 +114,11 @@ TEST(EvaluatorOptionsTest, RejectsBadFieldsByName) {
     o.c_px = -80.0;
     ExpectInvalid([&] { o.Validate(); }, {"evaluator.c_px", "-80"});
   }
+  for (double bad : {-0.1, 1.5, kNaN, kInf}) {
+    EvaluatorOptions o;
+    o.c_fraction = bad;
+    ExpectInvalid([&] { o.Validate(); }, {"evaluator.c_fraction"});
+  }
   for (double bad : {0.0, -1.0, 10.5, kNaN}) {
     EvaluatorOptions o;
     o.sample_step_px = bad;
@@ -451,6 +456,23 @@ TEST_P(EvaluatorModeTest, TermsAreConsistentAndNeverNaN) {
       EXPECT_NEAR(t.e, t.d_p * t.w_c / t.d_h, 1e-12 * std::max(1.0, t.e));
     }
   }
+}
+
+TEST_P(EvaluatorModeTest, CFractionScalesCWithTheOpeningInPixels) {
+  // Two steps 50 px apart on a 141 px line: x_d is about 50 px either way.
+  const Profile p = MakeProfile(141, {{45, 0.02}, {95, 0.02}});
+  EvaluatorOptions fixed = Options(GetParam());
+  fixed.c_px = 80.0;
+  EvaluatorOptions scaled = fixed;
+  scaled.c_fraction = 0.6;
+  for (double x_l : {141.0, 90.0}) {
+    const CostTerms a = EvaluateProfile(p, x_l, fixed);
+    const CostTerms b = EvaluateProfile(p, x_l, scaled);
+    EXPECT_EQ(a.x_d, b.x_d);
+    EXPECT_EQ(a.w_c, WidthIndex(a.x_d, 80.0, x_l));
+    EXPECT_EQ(b.w_c, WidthIndex(b.x_d, 0.6 * x_l, x_l)) << x_l;
+  }
+  EXPECT_NE(EvaluateProfile(p, 90.0, scaled).w_c, EvaluateProfile(p, 90.0, fixed).w_c);
 }
 
 TEST_P(EvaluatorModeTest, FlatProfilesAndTinyProfilesCostInfinity) {

@@ -136,6 +136,66 @@ TEST_P(PlannerScene, LyingCylinderIsGraspedAcrossItsAxis) {
   EXPECT_LT(g.reach_depth_m, 0.47);
 }
 
+// The same can, but the filter keeps only a sliver of its top (a 3 % cut over a larger image
+// would leave the ridge alone): the paper's modifier fits the opening to the sliver, narrower
+// than the can, and the fingers would land on it. The top band grows the cluster over the can's
+// upper 40 mm, so the opening spans the can's 60 mm diameter plus the margin.
+TEST_P(PlannerScene, TopBandGrowsASliverToTheWholeCan) {
+  const double fx = 615.0;
+  cv::Mat depth = FlatDepth(kW, kH, 0.50f);
+  AddLyingCylinder(depth, 220, 420, 240.0, 0.47, 0.03, fx);
+  const cv::Mat background = FlatDepth(kW, kH, 0.50f);
+  PlannerOptions o = Options(0);
+  o.filter.keep_fraction = 0.15;  // of the can's pixels (background removed): its ridge only
+  PlanInput in = Input(depth);
+  in.background_m = background;
+  const PlanResult paper = Plan(in, o);
+  ASSERT_EQ(paper.status, PlanStatus::kOk) << paper.message;
+  EXPECT_LT(paper.grasps[0].width_m, 0.045) << "the sliver is narrower than the can";
+  o.regions.top_band_m = 0.04;
+  const PlanResult banded = Plan(in, o);
+  ASSERT_EQ(banded.status, PlanStatus::kOk) << banded.message;
+  ASSERT_EQ(banded.diagnostics.regions.size(), 1u);
+  const Grasp& g = banded.grasps[0];
+  EXPECT_GT(AngleDistanceDeg(g.angle_deg, 0.0), 45.0) << "closes across the axis";
+  // The 60 mm can seen at its 0.44-0.47 m silhouette plus the 10 mm margin.
+  EXPECT_GT(g.width_m, 0.06);
+  EXPECT_LT(g.width_m, 0.085);
+  EXPECT_GT(banded.diagnostics.regions[0].num_pixels, 3 * paper.diagnostics.regions[0].num_pixels);
+}
+
+// An 80 x 80 mm lid (every chord plus the 10 mm margin exceeds the 85 mm stroke, and x_l = 141 px
+// still reaches its edges) 3 cm above a 40 x 100 mm one. With
+// modifier.skip_too_wide the wide lid gets no grasp and the narrow one is the only answer; with
+// only the wide lid in view, the clamped grasp comes back rather than none.
+TEST_P(PlannerScene, SkipTooWideLeavesOutClustersWiderThanTheStroke) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.55f);
+  AddBoxTop(depth, 100, 150, 233, 283, 0.37f);  // 133 px = 80 mm at 0.37 m
+  AddBoxTop(depth, 420, 160, 482, 314, 0.40f);  // 62 x 154 px = 40 x 100 mm at 0.4 m
+  PlannerOptions o = Options(133 * 133 + 62 * 154);
+  const PlanResult paper = Plan(Input(depth), o);
+  ASSERT_EQ(paper.status, PlanStatus::kOk) << paper.message;
+  ASSERT_EQ(paper.grasps.size(), 2u);
+  EXPECT_DOUBLE_EQ(std::max(paper.grasps[0].width_m, paper.grasps[1].width_m), 0.085);
+  o.modifier.skip_too_wide = true;
+  const PlanResult skip = Plan(Input(depth), o);
+  ASSERT_EQ(skip.status, PlanStatus::kOk) << skip.message;
+  ASSERT_EQ(skip.grasps.size(), 1u);
+  EXPECT_GT(skip.grasps[0].center_px.x, 400.0);
+  EXPECT_LT(skip.grasps[0].width_m, 0.085);
+
+  cv::Mat wide_only = FlatDepth(kW, kH, 0.55f);
+  AddBoxTop(wide_only, 100, 150, 233, 283, 0.37f);
+  const PlanResult fallback = Plan(Input(wide_only), Options(133 * 133));
+  PlannerOptions os = Options(133 * 133);
+  os.modifier.skip_too_wide = true;
+  const PlanResult fallback_skip = Plan(Input(wide_only), os);
+  ASSERT_EQ(fallback_skip.status, PlanStatus::kOk) << fallback_skip.message;
+  ASSERT_EQ(fallback.status, PlanStatus::kOk) << fallback.message;
+  EXPECT_EQ(fallback_skip.grasps[0].angle_index, fallback.grasps[0].angle_index);
+  EXPECT_DOUBLE_EQ(fallback_skip.grasps[0].width_m, 0.085);
+}
+
 TEST_P(PlannerScene, GraspFrameIsARightHandedTopDownFrame) {
   cv::Mat depth = FlatDepth(kW, kH, 0.55f);
   test::AddRotatedBoxTop(depth, 320, 240, 164, 70, 30.0, 0.4f);  // long axis at 30 degrees
@@ -171,6 +231,13 @@ TEST(PlannerDistance, FixedCInPixelsPrefersWideChordsFarFromTheCamera) {
   ASSERT_EQ(scaled.status, PlanStatus::kOk) << scaled.message;
   EXPECT_LT(scaled.grasps[0].width_m, paper.grasps[0].width_m);
   EXPECT_LT(scaled.grasps[0].width_m, 0.085);
+  // evaluator.c_fraction does the scaling per cluster: 0.6 x_l is 51 px here (x_l = 87 px).
+  PlannerOptions f = KeepPixels(48 * 110);
+  f.evaluator.c_fraction = 0.6;
+  const PlanResult fraction = Plan(Input(depth), f);
+  ASSERT_EQ(fraction.status, PlanStatus::kOk) << fraction.message;
+  EXPECT_LT(fraction.grasps[0].width_m, paper.grasps[0].width_m);
+  EXPECT_LT(fraction.grasps[0].width_m, 0.085);
 }
 
 TEST(PlannerBaselines, UseTheSameCentroidAsDbp) {

@@ -148,6 +148,40 @@ TEST(ReachDepth, MinimumGripDepthFloorsAFlatTop) {
   EXPECT_NEAR(ReachDepth(r, o), 0.66 + 0.5 * 0.06, 1e-12);
 }
 
+TEST(ReachDepth, MaximumGripDepthCapsEq6BelowTheTop) {
+  Region r = RegionAt(0);
+  r.min_depth_m = 0.40;  // a tall object's top ...
+  r.max_depth_m = 0.60;  // ... and its side wall down to 0.6 m in the same cluster
+  ReachOptions o;
+  EXPECT_NEAR(ReachDepth(r, o), 0.60 + 0.5 * 0.20, 1e-12);  // eq. 6: 30 cm below the top
+  o.max_grip_depth_m = 0.045;
+  EXPECT_NEAR(ReachDepth(r, o), 0.445, 1e-12);
+  r.max_depth_m = 0.41;  // eq. 6 gives 0.415, above the cap: the cap does nothing
+  EXPECT_NEAR(ReachDepth(r, o), 0.415, 1e-12);
+  o.min_grip_depth_m = 0.03;  // the floor applies first, the cap still holds
+  EXPECT_NEAR(ReachDepth(r, o), 0.43, 1e-12);
+}
+
+TEST(ReachDepth, MaximumGripDepthMustNotBeBelowTheMinimum) {
+  ReachOptions o;
+  o.min_grip_depth_m = 0.03;
+  o.max_grip_depth_m = 0.02;
+  try {
+    o.Validate();
+    FAIL() << "accepted a cap above the floor";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("reach.max_grip_depth_m"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("0.02"), std::string::npos) << e.what();
+  }
+  for (double bad : {-0.01, 1.5, std::nan("")}) {
+    ReachOptions b;
+    b.max_grip_depth_m = bad;
+    EXPECT_THROW(b.Validate(), std::invalid_argument) << bad;
+  }
+  o.max_grip_depth_m = 0.0;  // off
+  EXPECT_NO_THROW(o.Validate());
+}
+
 TEST(ReachDepth, RejectsBadRegionAndOptions) {
   Region r = RegionAt(0);
   r.min_depth_m = 0.6;

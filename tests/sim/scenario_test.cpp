@@ -101,8 +101,8 @@ TEST(ScenarioTest, BuiltinsLoadAndMatchThePaper) {
   EXPECT_EQ(bin_scene.objects.size(), 45u);
   std::map<std::string, int> counts;
   for (const auto& n : Names(bin_scene)) ++counts[n];
-  EXPECT_GE(counts.size(), 20u);  // diverse
-  for (const auto& [name, count] : counts) EXPECT_LE(count, 2) << name;
+  EXPECT_EQ(counts.size(), 21u);  // every type of the pool (fixtures/scenarios/bin-45.yaml)
+  for (const auto& [name, count] : counts) EXPECT_LE(count, 3) << name;
   EXPECT_NE(bin.planner_yaml.find("keep_fraction: 0.1"), std::string::npos) << bin.planner_yaml;
 
   const Scenario cosmetics = LoadScenario("cosmetics");

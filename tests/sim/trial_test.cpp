@@ -1,5 +1,6 @@
 // Grasp trials on small scenes built here (floor + a few objects): the outcomes of the issue's
 // validation scenes, the camera-to-world conversion, determinism and option validation.
+#include <cmath>
 #include <cstring>
 #include <functional>
 
@@ -130,20 +131,76 @@ TEST_P(NeighbourTopTest, IsCollisionOnDescent) {
   EXPECT_EQ(r.contacts.front().part, kLeftFingerUserIndex);
   EXPECT_EQ(r.contacts.front().other, neighbour);
   // Caught within one 2 mm step of the neighbour's top (z = 0.12 m), plus the 1 mm margins.
-  EXPECT_GE(r.stop_z_m, 0.12);
+  // (The push presses up to 1 mm on before its force guard trips.)
+  EXPECT_GE(r.stop_z_m, GetParam() == DescentContactPolicy::kPush ? 0.119 : 0.12);
   EXPECT_LE(r.stop_z_m, 0.12 + 0.002 + 0.002 + 1e-9);
   EXPECT_TRUE(r.held_ids.empty());
   if (GetParam() == DescentContactPolicy::kAbort) {
     EXPECT_EQ(r.steps, 0);
   }
+  if (GetParam() == DescentContactPolicy::kPush) {
+    // Pressing on a box that stands on the floor: the force guard stops the push at once.
+    EXPECT_NE(r.reason.find("force guard"), std::string::npos) << r.reason;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Trial, NeighbourTopTest,
-                         ::testing::Values(DescentContactPolicy::kStop, DescentContactPolicy::kAbort),
+                         ::testing::Values(DescentContactPolicy::kStop, DescentContactPolicy::kAbort,
+                                           DescentContactPolicy::kPush),
                          [](const ::testing::TestParamInfo<DescentContactPolicy>& info) {
-                           return std::string(info.param == DescentContactPolicy::kStop ? "Stop"
-                                                                                         : "Abort");
+                           switch (info.param) {
+                             case DescentContactPolicy::kStop: return std::string("Stop");
+                             case DescentContactPolicy::kAbort: return std::string("Abort");
+                             default: return std::string("Push");
+                           }
                          });
+
+// A golf ball (42.7 mm, 46 g) whose right shoulder (13 mm from its centre, 38 mm up) lies under
+// the left finger (x in [-45, -35]
+// mm at a 70 mm opening): the stopping descent closes where the finger meets the ball, the
+// pushing one moves the ball and goes on down to the reach.
+TEST(TrialPushTest, PushesALightObjectAsideAndReachesTheTarget) {
+  auto run = [](DescentContactPolicy policy, double* ball_dx) {
+    GraspBench bench;
+    bench.AddBox({0.04, 0.06, 0.06}, At(0, 0, 0.03), 0.2);
+    const int ball = bench.AddSphere(0.0427, At(-0.058, 0, 0.02135), 0.046);
+    bench.Settle();
+    const double x0 = bench.ObjectPose(ball).translation().x();
+    TrialOptions options;
+    options.on_descent_contact = policy;
+    const TrialResult r = RunTrial(bench.world(), Model(), Grasp(0, 0, 0.03, 0.0, 0.07), options);
+    *ball_dx = bench.ObjectPose(ball).translation().x() - x0;
+    return r;
+  };
+  double stop_dx = 0.0, push_dx = 0.0;
+  const TrialResult stop = run(DescentContactPolicy::kStop, &stop_dx);
+  const TrialResult push = run(DescentContactPolicy::kPush, &push_dx);
+  EXPECT_TRUE(stop.descent_blocked) << stop.reason;
+  EXPECT_GT(stop.stop_z_m, 0.035);
+  EXPECT_EQ(push.outcome, TrialOutcome::kSuccess) << push.reason;
+  EXPECT_FALSE(push.descent_blocked);
+  EXPECT_NEAR(push.stop_z_m, 0.03, 1e-9);
+  EXPECT_GT(std::abs(push_dx), 0.003) << "the ball is pushed";
+  EXPECT_LT(std::abs(stop_dx), 0.001) << "the stopping descent leaves the ball where it was";
+}
+
+TEST(TrialPushTest, RejectsBadPushOptions) {
+  for (double bad : {0.0, -0.1, 2.0}) {
+    TrialOptions o;
+    o.descent_speed_mps = bad;
+    EXPECT_THROW(o.Validate(), std::invalid_argument) << bad;
+  }
+  for (double bad : {0.0, -1.0, 1e5}) {
+    TrialOptions o;
+    o.push_force_limit_n = bad;
+    try {
+      o.Validate();
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("push_force_limit_n"), std::string::npos) << e.what();
+    }
+  }
+}
 
 TEST(TrialTest, WiderThanTheStrokeIsOutOfReach) {
   GraspBench bench;

@@ -5,12 +5,14 @@
 //   grasps_per_cluster: 1
 //   filter:    {keep_fraction: 0.1, background_tolerance_m: 0.01}
 //   dbscan:    {eps_px: 10, min_samples: 5}
+//   regions:   {top_band_m: 0}
 //   candidates: {num_angles: 20}
 //   ddi:       {window: 3}
-//   evaluator: {max_opening_m: 0.085, c_px: 80, sample_step_px: 1, gmm_mode: points2d,
+//   evaluator: {max_opening_m: 0.085, c_px: 80, c_fraction: 0, sample_step_px: 1,
+//               gmm_mode: points2d,
 //               gmm: {max_iterations: 100, tolerance: 1e-3, variance_floor: 1e-3}}
 //   modifier:  {margin_m: 0.01, max_opening_m: 0.085, fixed_width_m: 0}
-//   reach:     {k: 0.5, min_grip_depth_m: 0}
+//   reach:     {k: 0.5, min_grip_depth_m: 0, max_grip_depth_m: 0}
 //
 // Missing keys keep their defaults; unknown keys, wrong types and out-of-range values are errors
 // that name the key path (e.g. "dbscan.eps_px") and the value.

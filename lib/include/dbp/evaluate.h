@@ -50,6 +50,12 @@ struct EvaluatorOptions {
   /// c of eq. 4: the preferred distance x_d between G1 and G3 [px], in (0, 1e5].
   /// Default 80 px: paper Sec. 3.
   double c_px = 80.0;
+  /// If > 0, c is this fraction of x_l instead of c_px, per cluster: c = c_fraction * x_l =
+  /// c_fraction * fx * max_opening_m / depth, in (0, 1]. The paper says c is proportional to the
+  /// gripper's width and the camera's resolution and inversely proportional to the distance, so
+  /// its c = 80 px holds for its camera at its distance only; a fraction carries it to another
+  /// camera. Default 0 (off: c = c_px, the paper's number). Not in the paper.
+  double c_fraction = 0.0;
   /// Spacing of the samples along the closing line [px], in (0, 10]. Default 1 px: our choice
   /// (one sample per pixel, as a profile read off the image).
   double sample_step_px = 1.0;

@@ -1,6 +1,6 @@
 // The whole DBP planner: depth image -> ranked top-down two-finger grasps.
 //
-//   FilterDepth -> Cluster -> DescribeRegions/GenerateCandidates -> ComputeDdi ->
+//   FilterDepth -> Cluster [-> KeepClusterTops -> Cluster] -> DescribeRegions/GenerateCandidates -> ComputeDdi ->
 //   EvaluateCandidates -> ModifyGrasp -> ReachDepth
 //
 // Frames: the camera frame C (OpenCV: x right, y down, z forward). A grasp approaches along +z_C
@@ -38,6 +38,7 @@ struct PlannerOptions {
   int grasps_per_cluster = 1;
   DepthFilterOptions filter;
   DbscanOptions dbscan;
+  RegionOptions regions;
   CandidateOptions candidates;
   DdiOptions ddi;
   EvaluatorOptions evaluator;

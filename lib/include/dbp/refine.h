@@ -18,6 +18,14 @@ struct ModifierOptions {
   /// "the width of the gripper was fixed"); the centre is still moved to the extent's middle.
   /// Range 0 (off) or (0, max_opening_m]. Default 0 (off).
   double fixed_width_m = 0.0;
+  /// DBP only: a candidate whose cluster, measured along its closing line, is wider than the
+  /// maximum opening less the margin (the width would be clamped) is skipped, and the cluster's
+  /// next best candidate is taken; a cluster with no other candidate gets no grasp, unless no
+  /// cluster has one, when the best clamped grasps are returned as before. The paper's modifier
+  /// clamps and grasps anyway: on a lying box wider than the stroke the fingers then land on its
+  /// top. Default false (off: the paper). The baselines choose their angle without the
+  /// evaluator, so this does not apply to them.
+  bool skip_too_wide = false;
 
   void Validate() const;
 };
@@ -49,11 +57,18 @@ struct ReachOptions {
   /// Eq. 6 gives h = h_max = h_min on a flat top that was kept whole (a box lid), where fingers
   /// would close on nothing; this floor is not in the paper. Default 0 (off: the paper's eq. 6).
   double min_grip_depth_m = 0.0;
+  /// The finger tips go at most this far below the region's top (h_min) [m]: 0 (off) or in
+  /// [min_grip_depth_m, 1]. A real gripper's fingers reach only so far below its palm (60 mm on
+  /// the 2F-85); a cluster that kept a tall object's side wall or a lower neighbour has a large
+  /// h_max - h_min, and eq. 6 then sends the palm into the object's top. Not in the paper.
+  /// Default 0 (off: the paper's eq. 6).
+  double max_grip_depth_m = 0.0;
   void Validate() const;
 };
 
 /// Reach depth h = max(h_max + k (h_max - h_min), h_min + min_grip_depth_m) [m] along the camera
-/// axis (eq. 6 with the optional floor), over the region's kept depths.
+/// axis (eq. 6 with the optional floor), over the region's kept depths; then, if
+/// max_grip_depth_m > 0, at most h_min + max_grip_depth_m.
 double ReachDepth(const Region& region, const ReachOptions& options);
 
 }  // namespace dbp

@@ -104,6 +104,11 @@ struct SweepOptions {
   int max_consecutive_failures = 3;
   /// How external planners run.
   ExternalOptions external;
+  /// If non-empty, every attempt's frame is saved here as a PNG with the planner's result drawn
+  /// over it (DrawOverlay), named <scenario>_<method>_<variant>_s<seed>_a<attempt>_<outcome>.png
+  /// (characters other than letters, digits, '-' and '.' become '_'). Created if missing.
+  /// Default empty (none).
+  std::string frames_dir;
 
   /// Throws std::invalid_argument naming the field ("--methods", "--jobs", ...) and the value.
   void Validate() const;
@@ -275,6 +280,11 @@ struct SweepPlan {
   std::vector<uint64_t> seeds;  ///< this shard's seeds, ascending
   SweepOptions options;
 };
+
+/// The planner file of a scenario: fixtures/planners/<scenario name>.yaml if it exists, else
+/// empty. `dbp-sim run` and `dbp-sim trial` read it over the scenario's planner section when no
+/// --config is given.
+std::string DefaultPlannerConfigPath(const Scenario& scenario);
 
 /// Validates the options, loads the scenario and the planner config and lists the cells. Throws
 /// std::invalid_argument (or dbp::IoError for an unreadable config file) naming the field or file.

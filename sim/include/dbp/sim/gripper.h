@@ -127,6 +127,9 @@ struct GripperContact {
   int other = 0;     ///< the other collision object's user index (0 = container/table, 1 + i)
   double distance_m = 0.0;  ///< signed distance between the two margins [m], < 0 = penetration
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  ///< midpoint of the contact points, world [m]
+  /// Normal impulse the solver applied at this point in its last step [N s] (SolverContacts
+  /// only; 0 from Contacts). Divided by the step, the contact force.
+  double impulse_ns = 0.0;
 };
 
 /// The gripper's Bullet bodies in one dynamics world: a btMultiBody whose base is the palm

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,8 @@
 #include "dbp/sim/world.h"
 
 namespace dbp::sim {
+
+struct Attempt;
 
 struct RoundOptions {
   /// The planner (method dbp, pca or random, and every stage's options). Its `seed` is replaced
@@ -45,6 +48,10 @@ struct RoundOptions {
   /// trial, so each trial depends only on the object poses and velocities, not on cached
   /// contacts (SIM-NOTES). Default true.
   bool rebuild_before_trial = true;
+  /// If set, called after each attempt's trial (before the settle) with the attempt, the frame
+  /// the planner saw (noise applied) and the planner's whole result, e.g. to save pictures.
+  /// Called on the thread that runs the round. Default: none.
+  std::function<void(const Attempt&, const Frame&, const PlanResult&)> on_attempt;
 
   /// Throws std::invalid_argument naming the field ("round.<field>", or the planner's/trial's own
   /// field names) and the bad value.

@@ -68,6 +68,11 @@ TrialOutcome ParseTrialOutcome(const std::string& text, const std::string& field
 enum class DescentContactPolicy {
   kStop,   ///< stop at the last step without contact, record the contact, and close there
   kAbort,  ///< end the trial with collision_on_descent (floor touches excepted, see below)
+  /// A position-controlled descent with a force guard, like a robot arm moving to the planned
+  /// pose: from the first contact on, the gripper moves on at descent_speed_mps with the physics
+  /// stepped, pushing what it touches; it stops (and closes there) when the gripper's contact
+  /// force exceeds push_force_limit_n or a part touches the container above the floor.
+  kPush,
 };
 
 /// Trial parameters. Defaults: the procedure of the issue (2 mm steps, lift 20 cm, hold 0.5 s,
@@ -86,7 +91,15 @@ struct TrialOptions {
   /// What a contact during the descent does. Default kStop (a force-guarded move stops on
   /// contact); the failure of a grasp that stopped on an object or a wall is reported as
   /// collision_on_descent.
-  DescentContactPolicy on_descent_contact = DescentContactPolicy::kStop;
+  DescentContactPolicy on_descent_contact = DescentContactPolicy::kPush;
+  /// kPush: the descent speed after the first contact [m/s], in (0, 1]. Default 0.1 m/s, a
+  /// moderate approach speed of a UR5-class arm.
+  double descent_speed_mps = 0.1;
+  /// kPush: the force guard [N], in (0, 1e4]: the summed normal force of every gripper contact
+  /// in one step above this stops the descent. Default 20 N: well above what pushing a catalogue
+  /// object aside takes (its weight times friction, under 6 N for the heaviest), well below a
+  /// UR5's protective stop.
+  double push_force_limit_n = 20.0;
   /// Contacts with the container/table (user index 0) whose point lies below this height [m] are
   /// the floor: the finger tips touching down is a normal stop (not a collision), in [0, 0.05].
   /// Default 0.005 m.
