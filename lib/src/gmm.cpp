@@ -21,7 +21,10 @@ namespace {
 constexpr double kLog2Pi = 1.8378770664093454836;  // log(2 pi)
 constexpr double kMinusInf = -std::numeric_limits<double>::infinity();
 // Inputs beyond this magnitude could overflow the squared distances of the E step.
-constexpr double kMaxMagnitude = 1e100;
+// Largest coordinate, sample or weight magnitude accepted (gmm.h). The 2-D fit squares
+// covariances in its determinant (magnitude^4) and sums n such terms; 1e30 keeps every
+// intermediate far from overflow (1e41 did not: a 2-D fit failed its own finiteness check).
+constexpr double kMaxMagnitude = 1e30;
 
 // The k = 3 kernels are also compiled for AVX2 and AVX-512 on x86-64 (GCC and Clang); the
 // helpers they call must then be inlined into them.
@@ -705,7 +708,7 @@ GmmFit FitGmm2dColumns(const double* px, const double* py, size_t n, int k,
     for (size_t i = 0; i < n; ++i) {
       if (!Usable(px[i]) || !Usable(py[i])) {
         std::ostringstream os;
-        os << "points[" << i << "] must be finite with magnitude <= 1e100, got (" << px[i]
+        os << "points[" << i << "] must be finite with magnitude <= 1e30, got (" << px[i]
            << ", " << py[i] << ")";
         Fail(os.str());
       }
@@ -853,12 +856,12 @@ GmmFit FitGmm1dWeighted(const std::vector<double>& x, const std::vector<double>&
   for (size_t i = 0; i < n; ++i) {
     if (!Usable(x[i])) {
       std::ostringstream os;
-      os << "x[" << i << "] must be finite with magnitude <= 1e100, got " << x[i];
+      os << "x[" << i << "] must be finite with magnitude <= 1e30, got " << x[i];
       Fail(os.str());
     }
     if (!(wt[i] >= 0.0) || !Usable(wt[i])) {
       std::ostringstream os;
-      os << "w[" << i << "] must be finite, >= 0 and <= 1e100, got " << wt[i];
+      os << "w[" << i << "] must be finite, >= 0 and <= 1e30, got " << wt[i];
       Fail(os.str());
     }
     total_w += wt[i];

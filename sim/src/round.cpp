@@ -132,7 +132,8 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
     PlannerOptions planner = options.planner;
     planner.seed = AttemptSeed(seed, index, 2);
     t0 = Clock::now();
-    const PlanResult plan = Plan(input, planner);
+    const PlanResult plan =
+        options.plan_function ? options.plan_function(input, planner) : Plan(input, planner);
     attempt.plan_ms = MsSince(t0);
     if (plan.status != PlanStatus::kOk || plan.grasps.empty()) {
       result.stop = RoundStop::kNoGrasp;

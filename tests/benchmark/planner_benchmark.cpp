@@ -40,6 +40,29 @@ BENCHMARK_CAPTURE(BM_Plan, dbp, Method::kDbp)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Plan, pca, Method::kPca)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Plan, random, Method::kRandom)->Unit(benchmark::kMillisecond);
 
+// The DBP plan with the four options the simulation's sweeps add (fixtures/planners/*.yaml):
+// the top band (a second filter pass, a flood fill, two more DBSCAN passes), c as a fraction of
+// x_l, the reach cap and skip_too_wide (one modifier walk per ranked candidate until one fits).
+void BM_PlanSimAdapted(benchmark::State& state) {
+  cv::setNumThreads(1);
+  std::vector<PlanInput> frames;
+  for (int i = 0; i < 8; ++i) frames.push_back(Frame(i));
+  PlannerOptions options;
+  options.regions.top_band_m = 0.04;
+  options.evaluator.c_fraction = 0.6;
+  options.reach.max_grip_depth_m = 0.045;
+  options.modifier.skip_too_wide = true;
+  size_t i = 0, clusters = 0;
+  for (auto _ : state) {
+    const PlanResult r = Plan(frames[i++ % frames.size()], options);
+    clusters += r.diagnostics.regions.size();
+    benchmark::DoNotOptimize(r.grasps.data());
+  }
+  state.counters["clusters"] = benchmark::Counter(static_cast<double>(clusters) /
+                                                  static_cast<double>(state.iterations()));
+}
+BENCHMARK(BM_PlanSimAdapted)->Unit(benchmark::kMillisecond);
+
 // The DBP plan with the GMM fitted in kWeighted1d mode, and with each EM kernel (all give the
 // same plan; docs/performance.md). An unsupported kernel is skipped.
 void BM_PlanWeighted1d(benchmark::State& state) {

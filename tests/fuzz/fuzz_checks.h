@@ -331,6 +331,11 @@ inline PlanCase DecodePlanCase(const uint8_t* data, std::size_t size) {
   o.modifier.fixed_width_m = (opt[6] & 16) ? 0.5 * o.modifier.max_opening_m : 0.0;
   o.reach.k = 0.1 * (opt[7] % 21);
   o.reach.min_grip_depth_m = 0.01 * ((opt[7] >> 5) % 4);
+  // The options the simulation's sweeps add (bits shared with the ones above).
+  o.regions.top_band_m = (opt[1] & 1) ? 0.005 + 0.01 * (opt[2] % 8) : 0.0;
+  o.evaluator.c_fraction = (opt[1] & 2) ? 0.1 + 0.1 * (opt[4] % 9) : 0.0;
+  o.reach.max_grip_depth_m = (opt[7] & 16) ? o.reach.min_grip_depth_m + 0.01 * (opt[6] % 6) : 0.0;
+  o.modifier.skip_too_wide = (opt[5] & 32) != 0;
 
   // Intrinsics: typical, small and large focal lengths; with bit 7, extreme ones.
   Intrinsics& k = c.input.intrinsics;
@@ -573,10 +578,16 @@ inline void CheckPlanResult(const PlanInput& input, const PlannerOptions& option
                      where.str() << ": no such region");
     const Region& region = d.regions[static_cast<std::size_t>(g.cluster_id)];
     DBP_FUZZ_REQUIRE(region.id == g.cluster_id, where.str() << ": regions out of order");
-    DBP_FUZZ_REQUIRE(g.reach_depth_m >= region.min_depth_m && g.reach_depth_m >= region.max_depth_m,
-                     where.str() << ": reach " << g.reach_depth_m << " m above the region's top "
-                                 << region.min_depth_m << " m or its deepest kept pixel "
-                                 << region.max_depth_m << " m");
+    // At or below the top; without reach.max_grip_depth_m also at or below the deepest kept
+    // pixel (eq. 6), with it at most that far below the top.
+    const double cap = options.reach.max_grip_depth_m;
+    DBP_FUZZ_REQUIRE(g.reach_depth_m >= region.min_depth_m &&
+                         (cap > 0.0 ? g.reach_depth_m <= region.min_depth_m + cap + 1e-12
+                                    : g.reach_depth_m >= region.max_depth_m),
+                     where.str() << ": reach " << g.reach_depth_m << " m, region's top "
+                                 << region.min_depth_m << " m, its deepest kept pixel "
+                                 << region.max_depth_m << " m, reach.max_grip_depth_m " << cap
+                                 << " m");
     DBP_FUZZ_REQUIRE(++per_cluster[g.cluster_id] <= options.grasps_per_cluster,
                      where.str() << ": more grasps than grasps_per_cluster");
     // The frame: top-down, right-handed, orthonormal; the point on the approach ray.

@@ -167,6 +167,29 @@ TEST(Gmm2dTest, RejectsBadInputByName) {
   ExpectInvalid([&] { FitGmm2d({{0, 0}, {1, 1}, {kNaN, 2}}, 1, o); }, {"points[2]", "nan"});
   ExpectInvalid([&] { FitGmm2d({{0, kInf}, {1, 1}}, 1, o); }, {"points[0]", "inf"});
   ExpectInvalid([&] { FitGmm2d({{0, 0}, {1e200, 1}}, 1, o); }, {"points[1]"});
+  ExpectInvalid([&] { FitGmm2d({{0, 0}, {1, -2e30}}, 1, o); }, {"points[1]", "1e30"});
+}
+
+// The documented bound holds: points spread over +-1e30 fit to finite, well-formed components.
+TEST(Gmm2dTest, CoordinatesAtTheDocumentedBoundFit) {
+  std::vector<Eigen::Vector2d> points;
+  for (int i = 0; i < 40; ++i) {
+    const double t = (i % 7 - 3) / 3.0, u = (i % 5 - 2) / 2.0;
+    points.emplace_back(1e30 * t, 1e30 * u);
+  }
+  for (int k : {1, 3}) {
+    const GmmFit fit = FitGmm2d(points, k, GmmOptions());
+    EXPECT_TRUE(std::isfinite(fit.log_likelihood)) << k;
+    for (const GaussianComponent& g : fit.components) {
+      EXPECT_TRUE(g.mean.allFinite() && g.covariance.allFinite()) << k;
+    }
+  }
+  std::vector<double> x, w;
+  for (int i = 0; i < 40; ++i) {
+    x.push_back(1e30 * ((i % 9) - 4) / 4.0);
+    w.push_back(1e29 * (1 + i % 3));
+  }
+  EXPECT_TRUE(std::isfinite(FitGmm1dWeighted(x, w, 3, GmmOptions()).log_likelihood));
 }
 
 TEST(Gmm1dTest, RejectsBadInputByName) {

@@ -256,6 +256,11 @@ fuzz::PlanCase RandomScene(std::mt19937_64& rng) {
   if (chance(0.2)) o.modifier.fixed_width_m = uniform(0.01, o.modifier.max_opening_m);
   o.reach.k = uniform(0.0, 1.5);
   if (chance(0.3)) o.reach.min_grip_depth_m = uniform(0.0, 0.03);
+  // The options the simulation's sweeps add.
+  if (chance(0.3)) o.regions.top_band_m = uniform(0.005, 0.1);
+  if (chance(0.3)) o.evaluator.c_fraction = uniform(0.1, 1.0);
+  if (chance(0.3)) o.reach.max_grip_depth_m = o.reach.min_grip_depth_m + uniform(0.0, 0.06);
+  o.modifier.skip_too_wide = chance(0.3);
   return c;
 }
 

@@ -10,6 +10,9 @@ dbp_add_test(sim_trial_test trial_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_round_test round_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_robustness_test robustness_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_experiment_test experiment_test.cpp LIBS dbp::sim opencv_imgcodecs)
+# Grasp success as a gate (default run) and the seed sweeps (label stress, not in the default run).
+dbp_add_test(sim_threshold_test threshold_test.cpp LIBS dbp::sim)
+dbp_add_test(sim_stress_test stress_test.cpp LIBS dbp::sim LABELS stress)
 
 # The bundled gripper URDF must pass urdfdom's own checker (liburdfdom-tools), when installed.
 find_program(DBP_CHECK_URDF check_urdf)

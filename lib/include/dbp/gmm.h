@@ -56,7 +56,7 @@ struct GmmFit {
 /// (i + 0.5)/k quantile of the first coordinate, linearly interpolated (both coordinates)
 /// between the two points of neighbouring rank; equal weights; every covariance is the data's
 /// covariance (divided by n, floored). The rule is symmetric: mirrored data start mirrored.
-/// Requires 1 <= k <= n = points.size() and finite coordinates of magnitude <= 1e100; throws
+/// Requires 1 <= k <= n = points.size() and finite coordinates of magnitude <= 1e30; throws
 /// std::invalid_argument naming "points", "k" or the options field otherwise. Components that lose
 /// all responsibility keep weight 0 and their last mean and covariance, and are still reported.
 GmmFit FitGmm2d(const std::vector<Eigen::Vector2d>& points, int k, const GmmOptions& options);
@@ -69,7 +69,7 @@ GmmFit FitGmm2d(const std::vector<Eigen::Vector2d>& points, int k, const GmmOpti
 /// the weighted variance of x (floored). The mean log-likelihood is per unit weight,
 /// sum_i w_i log p(x_i) / sum_i w_i. Zero-weight samples do not influence the fit but are
 /// assigned like the others. Requires equal sizes, 1 <= k <= x.size(), finite x and w (magnitude
-/// <= 1e100), w >= 0 and at least one positive weight; throws std::invalid_argument naming "x",
+/// <= 1e30), w >= 0 and at least one positive weight; throws std::invalid_argument naming "x",
 /// "w", "k" or the options field otherwise.
 GmmFit FitGmm1dWeighted(const std::vector<double>& x, const std::vector<double>& w, int k,
                         const GmmOptions& options);

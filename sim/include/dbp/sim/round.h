@@ -52,6 +52,11 @@ struct RoundOptions {
   /// the planner saw (noise applied) and the planner's whole result, e.g. to save pictures.
   /// Called on the thread that runs the round. Default: none.
   std::function<void(const Attempt&, const Frame&, const PlanResult&)> on_attempt;
+  /// If set, plans instead of dbp::Plan, with the same input and the options above (their seed
+  /// set per attempt): a user's own planner in the same physics, without a process per attempt
+  /// (external.h runs one as a command). It must return kOk with at least one grasp, or kNoGrasp,
+  /// which ends the round. Default: none (dbp::Plan).
+  std::function<PlanResult(const PlanInput&, const PlannerOptions&)> plan_function;
 
   /// Throws std::invalid_argument naming the field ("round.<field>", or the planner's/trial's own
   /// field names) and the bad value.
