@@ -383,6 +383,13 @@ void SweepOptions::Validate() const {
     throw std::invalid_argument("--max-failures: must be in [1, 100000], got " +
                                 std::to_string(max_consecutive_failures));
   }
+  ParseDescentContactPolicy(descent, "--descent");
+  if (!(std::isfinite(push_force_limit_n) && push_force_limit_n > 0.0 &&
+        push_force_limit_n <= 1e4)) {
+    std::ostringstream os;
+    os << "--push-force-limit: must be in (0, 10000] N, got " << push_force_limit_n;
+    throw std::invalid_argument(os.str());
+  }
   external.Validate();
 }
 
@@ -846,6 +853,8 @@ SweepPlan PrepareSweep(const SweepOptions& options) {
       cell.round.noise = plan.noise;
       cell.round.max_attempts = options.max_attempts;
       cell.round.max_consecutive_failures = options.max_consecutive_failures;
+      cell.round.trial.on_descent_contact = ParseDescentContactPolicy(options.descent, "--descent");
+      cell.round.trial.push_force_limit_n = options.push_force_limit_n;
       cell.round.Validate();
       plan.cells.push_back(std::move(cell));
     }
@@ -1107,6 +1116,9 @@ json Settings(const SweepPlan& plan, const std::string& version) {
           {"round",
            {{"max_attempts", plan.options.max_attempts},
             {"max_consecutive_failures", plan.options.max_consecutive_failures}}},
+          {"trial",
+           {{"descent", plan.options.descent},
+            {"push_force_limit_n", plan.options.push_force_limit_n}}},
           {"external", {{"timeout_s", plan.options.external.timeout_s}}}};
 }
 
@@ -1138,6 +1150,9 @@ json RunInfo(const SweepPlan& plan, const SweepResult& result, const std::string
           {"round",
            {{"max_attempts", plan.options.max_attempts},
             {"max_consecutive_failures", plan.options.max_consecutive_failures}}},
+          {"trial",
+           {{"descent", plan.options.descent},
+            {"push_force_limit_n", plan.options.push_force_limit_n}}},
           {"external", {{"timeout_s", plan.options.external.timeout_s}}},
           {"jobs", plan.options.jobs},
           {"wall_time_s", result.wall_time_s},

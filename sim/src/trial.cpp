@@ -226,6 +226,23 @@ TrialOutcome ParseTrialOutcome(const std::string& text, const std::string& field
                               text + "'");
 }
 
+const char* ToString(DescentContactPolicy policy) {
+  switch (policy) {
+    case DescentContactPolicy::kStop: return "stop";
+    case DescentContactPolicy::kAbort: return "abort";
+    case DescentContactPolicy::kPush: return "push";
+  }
+  return "?";
+}
+
+DescentContactPolicy ParseDescentContactPolicy(const std::string& text, const std::string& field) {
+  for (DescentContactPolicy p :
+       {DescentContactPolicy::kStop, DescentContactPolicy::kAbort, DescentContactPolicy::kPush}) {
+    if (text == ToString(p)) return p;
+  }
+  throw std::invalid_argument(field + ": expected stop, abort or push, got '" + text + "'");
+}
+
 void TrialOptions::Validate() const {
   CheckRange("time_step_s", time_step_s, 1e-4, 0.02);
   CheckRange("descent_step_m", descent_step_m, 0.0, 0.002, true);

@@ -41,6 +41,8 @@ struct RunArgs {
   std::string external_dir;
   bool keep_external = false;
   std::string frames;
+  std::string descent = SweepOptions().descent;
+  double push_force_limit_n = SweepOptions().push_force_limit_n;
   std::string progress = "auto";
   std::string out;
 };
@@ -124,6 +126,8 @@ int RunSweepCommand(const RunArgs& args, const std::string& command_line) {
   options.external.work_dir = args.external_dir;
   options.external.keep_files = args.keep_external;
   options.frames_dir = args.frames;
+  options.descent = args.descent;
+  options.push_force_limit_n = args.push_force_limit_n;
   if (args.out.empty()) throw std::invalid_argument("--out: must not be empty");
   if (std::filesystem::exists(args.out) && !std::filesystem::is_directory(args.out)) {
     throw std::invalid_argument("--out: '" + args.out + "' exists and is not a directory");
@@ -236,6 +240,13 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
                   "Make external planners' per-attempt directories here (default $TMPDIR)");
   cmd->add_flag("--keep-external-files", args->keep_external,
                 "Keep external planners' per-attempt directories (inputs, answer, stdout, stderr)");
+  cmd->add_option("--descent", args->descent,
+                  "What the descent does on contact: push (on to the reach under a force guard), "
+                  "stop (close there) or abort")
+      ->capture_default_str();
+  cmd->add_option("--push-force-limit", args->push_force_limit_n,
+                  "Force guard of the pushing descent [N]")
+      ->capture_default_str();
   cmd->add_option("--frames", args->frames,
                   "Save every attempt's frame with the plan drawn over it (PNG) in this directory");
   cmd->add_option("--progress", args->progress,

@@ -32,6 +32,8 @@ struct TrialArgs {
   int max_failures = RoundOptions().max_consecutive_failures;
   bool no_background = false;
   bool abort_on_contact = false;
+  std::string descent = "push";
+  double push_force_limit_n = TrialOptions().push_force_limit_n;
 };
 
 int RunTrialCommand(const TrialArgs& args) {
@@ -51,7 +53,9 @@ int RunTrialCommand(const TrialArgs& args) {
   options.max_attempts = args.max_attempts;
   options.max_consecutive_failures = args.max_failures;
   options.use_background = !args.no_background;
+  options.trial.on_descent_contact = ParseDescentContactPolicy(args.descent, "--descent");
   if (args.abort_on_contact) options.trial.on_descent_contact = DescentContactPolicy::kAbort;
+  options.trial.push_force_limit_n = args.push_force_limit_n;
   options.Validate();
   const GripperModel gripper = SceneGripper(scene);
 
@@ -105,7 +109,14 @@ std::function<int()> AddTrialCommand(CLI::App& app) {
   cmd->add_flag("--no-background", args->no_background,
                 "Do not give the planner the empty container as background");
   cmd->add_flag("--abort-on-contact", args->abort_on_contact,
-                "End a trial at the first contact during the descent instead of closing there");
+                "End a trial at the first contact during the descent (the same as --descent abort)");
+  cmd->add_option("--descent", args->descent,
+                  "What the descent does on contact: push (on to the reach under a force guard), "
+                  "stop (close there) or abort")
+      ->capture_default_str();
+  cmd->add_option("--push-force-limit", args->push_force_limit_n,
+                  "Force guard of the pushing descent [N]")
+      ->capture_default_str();
   return [args]() -> int {
     try {
       return RunTrialCommand(*args);

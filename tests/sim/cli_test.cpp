@@ -119,6 +119,38 @@ TEST_F(SimCliTest, RunWritesEveryOutputAndPrintsTheTable) {
   EXPECT_EQ(run["version"].get<std::string>().empty(), false);
 }
 
+TEST_F(SimCliTest, RunFramesSavesOnePicturePerAttempt) {
+  const Outcome o = Sim({"run", "--scenario", "table-20", "--method", "random", "--seeds", "2",
+                         "--max-attempts", "3", "--progress", "none", "--frames", Path("frames"),
+                         "--out", Path("framed")});
+  ASSERT_EQ(o.code, 0) << o.err;
+  std::ifstream attempts(Path("framed/attempts.jsonl"));
+  int n = 0;
+  for (std::string line; std::getline(attempts, line);) {
+    const json a = json::parse(line);
+    const std::string name = "table-20_random_-_s2_a" + std::to_string(a["attempt"].get<int>()) +
+                             "_" + a["outcome"].get<std::string>() + ".png";
+    const cv::Mat image = cv::imread(Path("frames/" + name), cv::IMREAD_COLOR);
+    EXPECT_EQ(image.cols, 640) << name;
+    EXPECT_EQ(image.rows, 480) << name;
+    ++n;
+  }
+  EXPECT_EQ(n, 3);
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(Path("frames"))) files += e.is_regular_file();
+  EXPECT_EQ(files, n);
+}
+
+TEST_F(SimCliTest, RunRecordsTheDescentPolicy) {
+  const Outcome o = Sim({"run", "--scenario", "table-20", "--method", "pca", "--seeds", "3",
+                         "--max-attempts", "2", "--descent", "stop", "--push-force-limit", "35",
+                         "--progress", "none", "--out", Path("stop")});
+  ASSERT_EQ(o.code, 0) << o.err;
+  const json run = json::parse(ReadText(Path("stop/run.json")));
+  EXPECT_EQ(run["trial"]["descent"], "stop");
+  EXPECT_EQ(run["trial"]["push_force_limit_n"], 35.0);
+}
+
 TEST_F(SimCliTest, MergeCombinesShards) {
   for (const char* shard : {"0/2", "1/2"}) {
     const Outcome o = Sim({"run", "--scenario", "table-20", "--method", "random", "--seeds", "1-3",
@@ -158,6 +190,10 @@ TEST_F(SimCliTest, BadRunInputNamesTheField) {
   ExpectBadInput(with({"--seeds", "1-2", "--gmm", "points3d", "--out", out}),
                  {"--gmm", "points3d"});
   ExpectBadInput(with({"--seeds", "1-2", "--noise", "fog", "--out", out}), {"--noise", "fog"});
+  ExpectBadInput(with({"--seeds", "1-2", "--descent", "jump", "--out", out}),
+                 {"--descent", "jump"});
+  ExpectBadInput(with({"--seeds", "1-2", "--push-force-limit", "-3", "--out", out}),
+                 {"--push-force-limit", "-3"});
   ExpectBadInput(with({"--seeds", "1-2", "--config", Path("none.yaml"), "--out", out}),
                  {Path("none.yaml")});
   ExpectBadInput(with({"--seeds", "1-2", "--method", "external:plan {depth}", "--out", out}),

@@ -104,6 +104,10 @@ struct SweepOptions {
   int max_consecutive_failures = 3;
   /// How external planners run.
   ExternalOptions external;
+  /// The trial's descent policy (trial.h): "push" (default), "stop" or "abort".
+  std::string descent = "push";
+  /// The push's force guard [N] (TrialOptions::push_force_limit_n), in (0, 1e4]. Default 20 N.
+  double push_force_limit_n = 20.0;
   /// If non-empty, every attempt's frame is saved here as a PNG with the planner's result drawn
   /// over it (DrawOverlay), named <scenario>_<method>_<variant>_s<seed>_a<attempt>_<outcome>.png
   /// (characters other than letters, digits, '-' and '.' become '_'). Created if missing.

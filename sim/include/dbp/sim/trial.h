@@ -75,6 +75,12 @@ enum class DescentContactPolicy {
   kPush,
 };
 
+/// "stop", "abort", "push".
+const char* ToString(DescentContactPolicy policy);
+/// Parses the names above; throws std::invalid_argument naming `field` and the text otherwise.
+DescentContactPolicy ParseDescentContactPolicy(const std::string& text,
+                                               const std::string& field = "descent");
+
 /// Trial parameters. Defaults: the procedure of the issue (2 mm steps, lift 20 cm, hold 0.5 s,
 /// success at 10 cm) and our measured set-up (SIM-NOTES).
 struct TrialOptions {
