@@ -14,6 +14,7 @@
 
 #include "dbp/io.h"
 #include "dbp/sim/experiment.h"
+#include "descent_options.h"
 
 #ifndef DBP_VERSION
 #define DBP_VERSION "unknown"
@@ -240,13 +241,7 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
                   "Make external planners' per-attempt directories here (default $TMPDIR)");
   cmd->add_flag("--keep-external-files", args->keep_external,
                 "Keep external planners' per-attempt directories (inputs, answer, stdout, stderr)");
-  cmd->add_option("--descent", args->descent,
-                  "What the descent does on contact: push (on to the reach under a force guard), "
-                  "stop (close there) or abort")
-      ->capture_default_str();
-  cmd->add_option("--push-force-limit", args->push_force_limit_n,
-                  "Force guard of the pushing descent [N]")
-      ->capture_default_str();
+  AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n);
   cmd->add_option("--frames", args->frames,
                   "Save every attempt's frame with the plan drawn over it (PNG) in this directory");
   cmd->add_option("--progress", args->progress,

@@ -11,6 +11,7 @@
 #include "dbp/sim/experiment.h"
 #include "dbp/sim/round.h"
 #include "dbp/sim/scenario.h"
+#include "descent_options.h"
 
 namespace dbp::sim::cli {
 namespace {
@@ -110,13 +111,7 @@ std::function<int()> AddTrialCommand(CLI::App& app) {
                 "Do not give the planner the empty container as background");
   cmd->add_flag("--abort-on-contact", args->abort_on_contact,
                 "End a trial at the first contact during the descent (the same as --descent abort)");
-  cmd->add_option("--descent", args->descent,
-                  "What the descent does on contact: push (on to the reach under a force guard), "
-                  "stop (close there) or abort")
-      ->capture_default_str();
-  cmd->add_option("--push-force-limit", args->push_force_limit_n,
-                  "Force guard of the pushing descent [N]")
-      ->capture_default_str();
+  AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n);
   return [args]() -> int {
     try {
       return RunTrialCommand(*args);
