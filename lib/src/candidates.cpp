@@ -372,11 +372,19 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
       throw std::invalid_argument(os.str());
     }
   };
-  // Depth of each candidate pixel (NaN = may not join), and the output membership.
-  cv::Mat depth(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  // Depth of each candidate pixel (NaN = may not join), the output's depth (NaN = not in it)
+  // and the fill marks, row-major. They live on per thread: allocated afresh, three full-size
+  // arrays would touch new pages for every frame (most of this function's time).
+  const std::size_t area = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+  thread_local std::vector<float> depth, out_depth;
+  thread_local std::vector<int> stamp;
+  thread_local std::vector<int> queue;
+  depth.assign(area, kNan);
   for (std::size_t i = 0; i < candidates.pixels.size(); ++i) {
-    check(candidates.pixels[i]);
-    depth.at<float>(candidates.pixels[i]) = candidates.depth_m[i];
+    const cv::Point& p = candidates.pixels[i];
+    check(p);
+    depth[static_cast<std::size_t>(p.y) * w + p.x] = candidates.depth_m[i];
   }
   std::vector<double> top(static_cast<std::size_t>(std::max(0, clusters.num_clusters)),
                           std::numeric_limits<double>::infinity());
@@ -394,13 +402,14 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
     top[label] = std::min(top[label], double(pixels.depth_m[i]));
     seeds[label].push_back(pixels.pixels[i].y * w + pixels.pixels[i].x);
   }
-  cv::Mat out_depth(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  out_depth.assign(area, kNan);
   for (std::size_t i = 0; i < n; ++i) {
-    if (clusters.labels[i] != Clusters::kNoise) out_depth.at<float>(pixels.pixels[i]) = pixels.depth_m[i];
+    if (clusters.labels[i] == Clusters::kNoise) continue;
+    const cv::Point& p = pixels.pixels[i];
+    out_depth[static_cast<std::size_t>(p.y) * w + p.x] = pixels.depth_m[i];
   }
   // One flood fill per cluster; `stamp` marks the pixels this cluster's fill has visited.
-  std::vector<int> stamp(static_cast<std::size_t>(w) * h, -1);
-  std::vector<int> queue;
+  stamp.assign(area, -1);
   for (std::size_t c = 0; c < seeds.size(); ++c) {
     const double limit = top[c] + band_m;
     queue.clear();
@@ -417,10 +426,10 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
         if (p[0] < 0 || p[1] < 0 || p[0] >= w || p[1] >= h) continue;
         const int j = p[1] * w + p[0];
         if (stamp[j] == int(c)) continue;
-        const float d = depth.at<float>(p[1], p[0]);
+        const float d = depth[j];
         if (!(d <= limit)) continue;  // not a candidate (NaN), or too deep
         stamp[j] = int(c);
-        out_depth.at<float>(p[1], p[0]) = d;
+        out_depth[j] = d;
         queue.push_back(j);
       }
     }
@@ -430,8 +439,12 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
   out.height = h;
   out.num_valid = candidates.num_valid;
   out.threshold_m = 0.0;
+  std::size_t count = 0;
+  for (const float d : out_depth) count += std::isnan(d) ? 0 : 1;
+  out.pixels.reserve(count);
+  out.depth_m.reserve(count);
   for (int v = 0; v < h; ++v) {
-    const float* row = out_depth.ptr<float>(v);
+    const float* row = out_depth.data() + static_cast<std::size_t>(v) * w;
     for (int u = 0; u < w; ++u) {
       if (std::isnan(row[u])) continue;
       out.pixels.emplace_back(u, v);
