@@ -439,10 +439,6 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
   out.height = h;
   out.num_valid = candidates.num_valid;
   out.threshold_m = 0.0;
-  std::size_t count = 0;
-  for (const float d : out_depth) count += std::isnan(d) ? 0 : 1;
-  out.pixels.reserve(count);
-  out.depth_m.reserve(count);
   for (int v = 0; v < h; ++v) {
     const float* row = out_depth.data() + static_cast<std::size_t>(v) * w;
     for (int u = 0; u < w; ++u) {
