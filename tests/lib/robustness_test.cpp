@@ -322,7 +322,12 @@ TEST(PlannerProperty, SameInputAndSeedGiveIdenticalJsonAndSeedsChangeTheRandomBa
 
 class HostileFiles : public ::testing::Test {
  protected:
-  void SetUp() override { dir_ = test::TempDir("robustness-hostile"); }
+  // One directory per test: ctest runs the tests of this suite in parallel processes, and a
+  // shared one would be emptied by one test's SetUp while another writes into it.
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = test::TempDir(std::string("robustness-hostile/") + info->name());
+  }
   std::string Write(const std::string& name, const std::string& bytes) {
     const fs::path path = dir_ / name;
     WriteAll(path, bytes);
