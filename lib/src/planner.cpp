@@ -120,6 +120,31 @@ void PlannerOptions::Validate() const {
   reach.Validate();
 }
 
+bool InAvoidPlace(const std::vector<AvoidPlace>& avoid, const Eigen::Vector3d& p_CG) {
+  for (const AvoidPlace& a : avoid) {
+    const double dx = p_CG.x() - a.p_C.x(), dy = p_CG.y() - a.p_C.y();
+    if (dx * dx + dy * dy < a.radius_m * a.radius_m) return true;
+  }
+  return false;
+}
+
+void ValidateAvoidPlaces(const std::vector<AvoidPlace>& avoid) {
+  for (std::size_t i = 0; i < avoid.size(); ++i) {
+    const std::string field = "avoid[" + std::to_string(i) + "]";
+    if (!avoid[i].p_C.allFinite()) {
+      std::ostringstream os;
+      os << field << ".p_C must be finite, got [" << avoid[i].p_C.transpose() << "]";
+      throw std::invalid_argument(os.str());
+    }
+    const double r = avoid[i].radius_m;
+    if (!(r > 0.0 && r <= 1.0)) {
+      std::ostringstream os;
+      os << field << ".radius_m must be in (0, 1] m, got " << r;
+      throw std::invalid_argument(os.str());
+    }
+  }
+}
+
 Eigen::Vector3d BackProject(const Intrinsics& k, cv::Point2d uv, double z_m) {
   return {(uv.x - k.cx) / k.fx * z_m, (uv.y - k.cy) / k.fy * z_m, z_m};
 }
@@ -137,6 +162,7 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
     throw std::invalid_argument(os.str());
   }
   input.workspace.Validate(width, height);
+  ValidateAvoidPlaces(input.avoid);
   options.Validate();
   // Readings beyond kMaxDepthM are sensor garbage, not distances; they count as no reading.
   const cv::Mat depth_m = WithoutFarReadings(input.depth_m);
@@ -193,6 +219,16 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
   };
   std::vector<Choice> choices;
   const double fx = input.intrinsics.fx;
+  // Failure memory: a grasp whose point lies in a place to avoid is never chosen.
+  int num_avoided = 0;
+  const auto avoided = [&](const Region& region, const ModifiedGrasp& m) {
+    if (input.avoid.empty()) return false;
+    const Eigen::Vector3d p =
+        BackProject(input.intrinsics, m.center_px, ReachDepth(region, options.reach));
+    const bool in = InAvoidPlace(input.avoid, p);
+    num_avoided += in;
+    return in;
+  };
 
   // Clusters whose opening would span more than kMaxOpeningPx are out of reach (planner.h).
   // The product is formed in double and compared so that an overflow to +inf is out of reach too.
@@ -247,11 +283,12 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
       if (n >= options.grasps_per_cluster) continue;
       const Choice choice{s.candidate.region_index, s.candidate.angle_index,
                           s.candidate.angle_deg, s.terms.e, s.terms};
-      if (options.modifier.skip_too_wide) {
+      if (options.modifier.skip_too_wide || !input.avoid.empty()) {
         const Region& region = diag.regions[s.candidate.region_index];
         const ModifiedGrasp m = ModifyGrasp(diag.labels, region, region.centroid_px,
                                             s.candidate.angle_deg, fx, options.modifier);
-        if (m.clamped) {
+        if (avoided(region, m)) continue;
+        if (options.modifier.skip_too_wide && m.clamped) {
           too_wide.push_back(choice);
           continue;
         }
@@ -269,6 +306,13 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
       }
     }
     result.timing_ms["evaluate"] = MsSince(t);
+    if (choices.empty() && num_avoided > 0) {
+      std::ostringstream os;
+      os << "every finite-cost grasp of the " << diag.regions.size() << " clusters lies in one of the "
+         << input.avoid.size() << " places to avoid (" << num_avoided << " skipped)";
+      result.timing_ms["total"] = MsSince(t_total);
+      return NoGrasp(std::move(result), os.str());
+    }
     if (choices.empty()) {
       std::ostringstream os;
       os << "all " << diag.candidates.size() << " candidates of the " << diag.regions.size()
@@ -285,9 +329,22 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
       if (!reachable[r]) continue;
       const double angle = options.method == Method::kPca ? PcaAngleDeg(diag.kept, diag.regions[r])
                                                           : RandomAngleDeg(rng);
-      choices.push_back({r, -1, angle, diag.regions[r].median_depth_m, CostTerms()});
+      const Region& region = diag.regions[r];
+      if (!input.avoid.empty() &&
+          avoided(region, ModifyGrasp(diag.labels, region, region.centroid_px, angle, fx,
+                                      options.modifier))) {
+        continue;
+      }
+      choices.push_back({r, -1, angle, region.median_depth_m, CostTerms()});
     }
     result.timing_ms["angles"] = MsSince(t);
+    if (choices.empty()) {
+      std::ostringstream os;
+      os << "every grasp of the " << diag.regions.size() << " clusters lies in one of the "
+         << input.avoid.size() << " places to avoid";
+      result.timing_ms["total"] = MsSince(t_total);
+      return NoGrasp(std::move(result), os.str());
+    }
   }
 
   t = Clock::now();

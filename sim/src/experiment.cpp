@@ -274,11 +274,16 @@ MethodSpec ParseMethodSpec(const std::string& text, const std::string& field) {
     ValidateExternalCommand(spec.command, field);
     return spec;
   }
-  if (text != "dbp" && text != "pca" && text != "random") {
-    throw std::invalid_argument(field + ": unknown method '" + text +
-                                "' (expected dbp, pca, random or external:'COMMAND')");
+  if (text == kOracleMethod) {
+    spec.oracle = true;
+    return spec;
   }
-  spec.method = ParseMethod(text, field);
+  try {
+    spec.method = ParseMethod(text, field);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string(e.what()) + " (dbp-sim also takes " + kOracleMethod +
+                                " or external:'COMMAND')");
+  }
   return spec;
 }
 
@@ -842,13 +847,16 @@ SweepPlan PrepareSweep(const SweepOptions& options) {
   if (modes.empty()) modes.push_back(ToString(planner.evaluator.gmm_mode));
   for (const std::string& text : options.methods) {
     const MethodSpec spec = ParseMethodSpec(text, "--method");
-    const bool has_mixture = spec.external || spec.method == Method::kDbp;
+    // The mixture matters to DBP-like methods and to external planners (whose {config} has it).
+    const bool has_mixture =
+        spec.external ||
+        (!spec.oracle && spec.method != Method::kPca && spec.method != Method::kRandom);
     for (const std::string& mode : has_mixture ? modes : std::vector<std::string>{"-"}) {
       SweepPlan::Cell cell;
       cell.method = spec;
       cell.variant = mode;
       cell.round.planner = planner;
-      if (!spec.external) cell.round.planner.method = spec.method;
+      if (!spec.external && !spec.oracle) cell.round.planner.method = spec.method;
       if (has_mixture) cell.round.planner.evaluator.gmm_mode = ParseGmmMode(mode, "--gmm");
       cell.round.noise = plan.noise;
       cell.round.max_attempts = options.max_attempts;

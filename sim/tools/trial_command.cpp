@@ -97,8 +97,8 @@ std::function<int()> AddTrialCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--seed", args->seed, "Seed of the scene, the drop, the noise and the Random "
                                         "baseline");
-  cmd->add_option("--method", args->method, "Grasp planner: dbp, pca or random")
-      ->check(CLI::IsMember({"dbp", "pca", "random"}));
+  cmd->add_option("--method", args->method,
+                  "Grasp planner: a dbp plan method (dbp, pca, random, ...) or oracle");
   cmd->add_option("--json", args->json_path, "Write the round (every attempt) as JSON here");
   cmd->add_option("--config", args->config_path,
                   "Planner options YAML (over the scenario's planner section)");

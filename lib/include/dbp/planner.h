@@ -88,11 +88,33 @@ struct PlanResult {
   PlanDiagnostics diagnostics;
 };
 
+/// A place the planner must keep its grasp centres away from: where an earlier grasp of the same
+/// clutter-removal round failed (failure memory). Without it a deterministic planner proposes the
+/// same failing grasp again, since a failed grasp barely changes the scene.
+struct AvoidPlace {
+  /// The failed grasp's point in the camera frame C [m] (its p_CG: centre at reach depth).
+  Eigen::Vector3d p_C = Eigen::Vector3d::Zero();
+  /// A grasp whose p_CG lies closer than this to p_C, measured across the optical axis (in the
+  /// x_C-y_C plane, depth ignored), is not proposed [m], finite, in (0, 1].
+  double radius_m = 0.02;
+};
+
+/// Whether the grasp point `p_CG` (camera frame) lies inside one of the places of `avoid`.
+bool InAvoidPlace(const std::vector<AvoidPlace>& avoid, const Eigen::Vector3d& p_CG);
+
+/// Throws std::invalid_argument naming "avoid[i].p_C" or "avoid[i].radius_m" and the bad value
+/// unless every place is finite with a radius in (0, 1].
+void ValidateAvoidPlaces(const std::vector<AvoidPlace>& avoid);
+
 struct PlanInput {
   cv::Mat depth_m;          ///< CV_32FC1 [m]
   Intrinsics intrinsics;
   Workspace workspace;
   cv::Mat background_m;     ///< optional: the empty bin, CV_32FC1, same size
+  /// Places to keep away from (failure memory); empty = none. Every planner skips the grasps
+  /// whose point p_CG lies in one (InAvoidPlace) and proposes its next best instead; when every
+  /// grasp lies in one, the result is kNoGrasp saying so.
+  std::vector<AvoidPlace> avoid;
 };
 
 /// Largest gripper opening, in pixels, that the planner evaluates [px]: twice the largest image

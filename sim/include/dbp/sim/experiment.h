@@ -39,16 +39,22 @@ namespace dbp::sim {
 // ---------------------------------------------------------------------------------------------
 // Command-line values
 
-/// A planner of a sweep: a built-in method or an external command.
+/// The simulation-only planner that reads the world's ground truth (oracle.h).
+constexpr const char* kOracleMethod = "oracle";
+
+/// A planner of a sweep: a built-in method, the ground-truth oracle or an external command.
 struct MethodSpec {
-  /// As given and as recorded: "dbp", "pca", "random" or "external:COMMAND".
+  /// As given and as recorded: a library method ("dbp", "pca", ...), "oracle" or
+  /// "external:COMMAND".
   std::string name;
   bool external = false;
-  Method method = Method::kDbp;  ///< the built-in method (unused for external)
+  bool oracle = false;           ///< the ground-truth oracle (oracle.h)
+  Method method = Method::kDbp;  ///< the built-in method (unused for external and oracle)
   std::string command;           ///< the external COMMAND (unused for built-ins)
 };
-/// Parses "dbp", "pca", "random" or "external:COMMAND" (external.h says what COMMAND must hold).
-/// Throws std::invalid_argument naming `field` and the text otherwise.
+/// Parses a library method name (dbp::ParseMethod), "oracle" or "external:COMMAND" (external.h
+/// says what COMMAND must hold). Throws std::invalid_argument naming `field` and the text
+/// otherwise.
 MethodSpec ParseMethodSpec(const std::string& text, const std::string& field = "--method");
 
 /// Seeds first..last, both included.
