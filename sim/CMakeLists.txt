@@ -14,6 +14,7 @@ add_library(dbpsim
   src/noise.cpp
   src/gripper.cpp
   src/trial.cpp
+  src/oracle.cpp
   src/round.cpp
   src/external.cpp
   src/experiment.cpp

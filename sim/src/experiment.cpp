@@ -22,6 +22,7 @@
 #include "dbp/config.h"
 #include "dbp/io.h"
 #include "dbp/overlay.h"
+#include "dbp/sim/oracle.h"
 #include "dbp/sim/plots.h"
 
 #ifndef DBP_SCENARIOS_DIR
@@ -387,6 +388,11 @@ void SweepOptions::Validate() const {
   if (max_consecutive_failures < 1 || max_consecutive_failures > 100000) {
     throw std::invalid_argument("--max-failures: must be in [1, 100000], got " +
                                 std::to_string(max_consecutive_failures));
+  }
+  if (!(avoid_radius_m > 0.0 && avoid_radius_m <= 1.0)) {
+    std::ostringstream os;
+    os << "--avoid-radius: must be in (0, 1] m, got " << avoid_radius_m;
+    throw std::invalid_argument(os.str());
   }
   ParseDescentContactPolicy(descent, "--descent");
   if (!(std::isfinite(push_force_limit_n) && push_force_limit_n > 0.0 &&
@@ -861,6 +867,9 @@ SweepPlan PrepareSweep(const SweepOptions& options) {
       cell.round.noise = plan.noise;
       cell.round.max_attempts = options.max_attempts;
       cell.round.max_consecutive_failures = options.max_consecutive_failures;
+      cell.round.failure_memory = options.failure_memory;
+      cell.round.avoid_radius_m = options.avoid_radius_m;
+      if (spec.oracle) cell.round.planner_label = kOracleMethod;
       cell.round.trial.on_descent_contact = ParseDescentContactPolicy(options.descent, "--descent");
       cell.round.trial.push_force_limit_n = options.push_force_limit_n;
       cell.round.Validate();
@@ -947,6 +956,12 @@ TaskOutput RunCell(const SweepPlan& plan, const SweepPlan::Cell& cell, uint64_t 
       const cv::Mat image = DrawOverlay(frame.depth_m, frame.intrinsics, result);
       if (!cv::imwrite(path, image)) throw IoError(path + ": could not write the frame");
     };
+  }
+  if (cell.method.oracle) {
+    OracleOptions oracle;
+    oracle.pad_friction = round_options.trial.gripper.finger_friction;
+    oracle.start_clearance_m = round_options.trial.start_clearance_m;
+    round_options.plan_function = OraclePlanFunction(world, gripper, oracle);
   }
   RoundResult round;
   std::vector<ExternalPlanResult> calls;
@@ -1114,6 +1129,13 @@ SweepResult RunSweep(const SweepPlan& plan, const ProgressCallback& progress) {
 
 namespace {
 
+json RoundSettings(const SweepOptions& o) {
+  return {{"max_attempts", o.max_attempts},
+          {"max_consecutive_failures", o.max_consecutive_failures},
+          {"failure_memory", o.failure_memory},
+          {"avoid_radius_m", o.avoid_radius_m}};
+}
+
 // What merge compares between runs of the same scenario.
 json Settings(const SweepPlan& plan, const std::string& version) {
   return {{"scenario", plan.scenario.name},
@@ -1121,9 +1143,7 @@ json Settings(const SweepPlan& plan, const std::string& version) {
           {"scenario_hash", Fingerprint(plan.scenario_text)},
           {"planner_yaml", ToYaml(plan.planner)},
           {"noise", plan.options.noise},
-          {"round",
-           {{"max_attempts", plan.options.max_attempts},
-            {"max_consecutive_failures", plan.options.max_consecutive_failures}}},
+          {"round", RoundSettings(plan.options)},
           {"trial",
            {{"descent", plan.options.descent},
             {"push_force_limit_n", plan.options.push_force_limit_n}}},
@@ -1155,9 +1175,7 @@ json RunInfo(const SweepPlan& plan, const SweepResult& result, const std::string
           {"noise", plan.options.noise},
           {"config_source", plan.config_source},
           {"planner_yaml", ToYaml(plan.planner)},
-          {"round",
-           {{"max_attempts", plan.options.max_attempts},
-            {"max_consecutive_failures", plan.options.max_consecutive_failures}}},
+          {"round", RoundSettings(plan.options)},
           {"trial",
            {{"descent", plan.options.descent},
             {"push_force_limit_n", plan.options.push_force_limit_n}}},

@@ -208,6 +208,22 @@ double GripperModel::FingerTipOffsetFromTcp() const {
                   Extent(right, LinkPose(right_joint, right_joint.lower_m), o, z).second);
 }
 
+std::vector<PosedGripperBox> GripperBoxesAt(const GripperModel& model,
+                                            const Eigen::Isometry3d& X_WT, double opening_m) {
+  if (!X_WT.matrix().allFinite()) throw std::invalid_argument("gripper pose X_WT must be finite");
+  const double q_left = model.JointForOpening(opening_m);
+  const Eigen::Isometry3d X_WP = X_WT * model.X_PT.inverse();
+  std::vector<PosedGripperBox> out;
+  const auto add = [&](int part, const GripperLink& link, const Eigen::Isometry3d& X_WL) {
+    for (const GripperBox& b : link.boxes) out.push_back({part, X_WL * b.X_LB, b.size_m});
+  };
+  add(kPalmUserIndex, model.palm, X_WP);
+  add(kLeftFingerUserIndex, model.left, X_WP * LinkPose(model.left_joint, q_left));
+  add(kRightFingerUserIndex, model.right,
+      X_WP * LinkPose(model.right_joint, model.mimic_multiplier * q_left));
+  return out;
+}
+
 std::string DefaultGripperUrdfPath() { return std::string(DBP_ROBOTS_DIR) + "/dbp_2f85.urdf"; }
 
 GripperModel LoadGripperUrdf(const std::string& path) {

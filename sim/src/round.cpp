@@ -50,6 +50,11 @@ void RoundOptions::Validate() const {
     throw std::invalid_argument("round.max_attempts must be in [1, 100000], got " +
                                 std::to_string(max_attempts));
   }
+  if (!(avoid_radius_m > 0.0 && avoid_radius_m <= 1.0)) {
+    std::ostringstream os;
+    os << "round.avoid_radius_m must be in (0, 1] m, got " << avoid_radius_m;
+    throw std::invalid_argument(os.str());
+  }
   if (max_consecutive_failures < 1 || max_consecutive_failures > 100000) {
     throw std::invalid_argument("round.max_consecutive_failures must be in [1, 100000], got " +
                                 std::to_string(max_consecutive_failures));
@@ -80,6 +85,8 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
   options.Validate();
   RoundResult result;
   result.method = options.planner.method;
+  result.planner_label =
+      options.planner_label.empty() ? ToString(options.planner.method) : options.planner_label;
   result.seed = seed;
   result.objects_at_start = static_cast<int>(world.PresentIds().size());
 
@@ -102,6 +109,7 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
   }
 
   int failures_in_a_row = 0;
+  std::vector<AvoidPlace> avoid;  // failure memory since the last success
   for (int index = 0;; ++index) {
     const std::vector<int> present = world.PresentIds();
     if (present.empty()) {
@@ -129,6 +137,7 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
     input.intrinsics = frame.intrinsics;
     input.workspace.mask = frame.mask;
     input.background_m = background_m;
+    input.avoid = avoid;
     PlannerOptions planner = options.planner;
     planner.seed = AttemptSeed(seed, index, 2);
     t0 = Clock::now();
@@ -161,8 +170,10 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
       }
       ++result.successes;
       failures_in_a_row = 0;
+      avoid.clear();
     } else {
       ++failures_in_a_row;
+      if (options.failure_memory) avoid.push_back({attempt.grasp.p_CG, options.avoid_radius_m});
     }
     t0 = Clock::now();
     const SettleReport settle = world.Settle();
@@ -229,7 +240,7 @@ nlohmann::json ToJson(const RoundResult& r) {
            {"settle", a.settle_ms}}},
          {"settle_steps", a.settle_steps}});
   }
-  return {{"method", ToString(r.method)},
+  return {{"method", r.planner_label.empty() ? ToString(r.method) : r.planner_label},
           {"seed", r.seed},
           {"stop", ToString(r.stop)},
           {"message", r.message},
@@ -250,7 +261,8 @@ std::string Summary(const RoundResult& r) {
   }
   s.setf(std::ios::fixed);
   s.precision(1);
-  s << ToString(r.method) << ": " << r.successes << "/" << r.attempts.size() << " successful ("
+  s << (r.planner_label.empty() ? ToString(r.method) : r.planner_label.c_str()) << ": "
+    << r.successes << "/" << r.attempts.size() << " successful ("
     << 100.0 * r.SuccessRate() << " %), " << r.objects_left << " of " << r.objects_at_start
     << " objects left; stopped: " << r.message << "\n";
   return s.str();

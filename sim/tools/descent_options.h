@@ -1,4 +1,4 @@
-// The trial-descent options that `dbp-sim trial` and `dbp-sim run` share.
+// The trial-descent and failure-memory options that `dbp-sim trial` and `dbp-sim run` share.
 #pragma once
 
 #include <string>
@@ -16,6 +16,16 @@ inline void AddDescentOptions(CLI::App* cmd, std::string* descent, double* push_
       ->capture_default_str();
   cmd->add_option("--push-force-limit", *push_force_limit_n,
                   "Force guard of the pushing descent [N]")
+      ->capture_default_str();
+}
+
+/// Adds --failure-memory (a flag) and --avoid-radius (m) to `cmd` (RoundOptions).
+inline void AddFailureMemoryOptions(CLI::App* cmd, bool* failure_memory, double* avoid_radius_m) {
+  cmd->add_flag("--failure-memory", *failure_memory,
+                "After a failed attempt, keep the next plans away from its grasp point until the "
+                "next success (PlanInput::avoid; external planners get {avoid})");
+  cmd->add_option("--avoid-radius", *avoid_radius_m,
+                  "Radius of a remembered failed grasp point [m]")
       ->capture_default_str();
 }
 

@@ -42,6 +42,8 @@ struct RunArgs {
   std::string external_dir;
   bool keep_external = false;
   std::string frames;
+  bool failure_memory = false;
+  double avoid_radius_m = SweepOptions().avoid_radius_m;
   std::string descent = SweepOptions().descent;
   double push_force_limit_n = SweepOptions().push_force_limit_n;
   std::string progress = "auto";
@@ -127,6 +129,8 @@ int RunSweepCommand(const RunArgs& args, const std::string& command_line) {
   options.external.work_dir = args.external_dir;
   options.external.keep_files = args.keep_external;
   options.frames_dir = args.frames;
+  options.failure_memory = args.failure_memory;
+  options.avoid_radius_m = args.avoid_radius_m;
   options.descent = args.descent;
   options.push_force_limit_n = args.push_force_limit_n;
   if (args.out.empty()) throw std::invalid_argument("--out: must not be empty");
@@ -207,7 +211,8 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
                   "Built-in scenario (table-20, bin-45, cosmetics) or a scenario YAML file")
       ->required();
   cmd->add_option("--method", args->methods,
-                  "Planner: dbp, pca, random or external:'COMMAND' (repeat for several; "
+                  "Planner: dbp, pca, random, oracle (the world's ground truth) or "
+                  "external:'COMMAND' (repeat for several; "
                   "docs/experiments.md lists the COMMAND placeholders)")
       ->required()
       ->expected(1)
@@ -242,6 +247,7 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
   cmd->add_flag("--keep-external-files", args->keep_external,
                 "Keep external planners' per-attempt directories (inputs, answer, stdout, stderr)");
   AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n);
+  AddFailureMemoryOptions(cmd, &args->failure_memory, &args->avoid_radius_m);
   cmd->add_option("--frames", args->frames,
                   "Save every attempt's frame with the plan drawn over it (PNG) in this directory");
   cmd->add_option("--progress", args->progress,

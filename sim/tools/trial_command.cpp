@@ -9,6 +9,7 @@
 #include "dbp/config.h"
 #include "dbp/io.h"
 #include "dbp/sim/experiment.h"
+#include "dbp/sim/oracle.h"
 #include "dbp/sim/round.h"
 #include "dbp/sim/scenario.h"
 #include "descent_options.h"
@@ -33,6 +34,8 @@ struct TrialArgs {
   int max_failures = RoundOptions().max_consecutive_failures;
   bool no_background = false;
   bool abort_on_contact = false;
+  bool failure_memory = false;
+  double avoid_radius_m = RoundOptions().avoid_radius_m;
   std::string descent = "push";
   double push_force_limit_n = TrialOptions().push_force_limit_n;
 };
@@ -49,11 +52,18 @@ int RunTrialCommand(const TrialArgs& args) {
   const std::string config =
       args.config_path.empty() ? DefaultPlannerConfigPath(scenario) : args.config_path;
   if (!config.empty()) options.planner = LoadPlannerConfig(config, options.planner);
-  options.planner.method = ParseMethod(args.method, "--method");
+  const MethodSpec method = ParseMethodSpec(args.method, "--method");
+  if (method.external) {
+    throw std::invalid_argument("--method: dbp-sim trial runs built-in planners and the oracle; "
+                                "use dbp-sim run for external:'COMMAND'");
+  }
+  if (!method.oracle) options.planner.method = method.method;
   options.noise.models = ParseNoiseModels(args.noise, "--noise");
   options.max_attempts = args.max_attempts;
   options.max_consecutive_failures = args.max_failures;
   options.use_background = !args.no_background;
+  options.failure_memory = args.failure_memory;
+  options.avoid_radius_m = args.avoid_radius_m;
   options.trial.on_descent_contact = ParseDescentContactPolicy(args.descent, "--descent");
   if (args.abort_on_contact) options.trial.on_descent_contact = DescentContactPolicy::kAbort;
   options.trial.push_force_limit_n = args.push_force_limit_n;
@@ -66,7 +76,14 @@ int RunTrialCommand(const TrialArgs& args) {
             << world.PresentIds().size() << " in the container after settling ("
             << populate.settle.removed_ids.size() << " fell out)\n";
 
-  const RoundResult round = RunRound(world, gripper, options, args.seed);
+  if (method.oracle) {
+    OracleOptions oracle;
+    oracle.pad_friction = options.trial.gripper.finger_friction;
+    oracle.start_clearance_m = options.trial.start_clearance_m;
+    options.plan_function = OraclePlanFunction(world, gripper, oracle);
+    options.planner_label = kOracleMethod;
+  }
+  RoundResult round = RunRound(world, gripper, options, args.seed);
   std::cout << Summary(round);
 
   if (!args.json_path.empty()) {
@@ -112,6 +129,7 @@ std::function<int()> AddTrialCommand(CLI::App& app) {
   cmd->add_flag("--abort-on-contact", args->abort_on_contact,
                 "End a trial at the first contact during the descent (the same as --descent abort)");
   AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n);
+  AddFailureMemoryOptions(cmd, &args->failure_memory, &args->avoid_radius_m);
   return [args]() -> int {
     try {
       return RunTrialCommand(*args);

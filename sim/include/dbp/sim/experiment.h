@@ -108,6 +108,9 @@ struct SweepOptions {
   int max_attempts = 100;
   /// RoundOptions::max_consecutive_failures, in [1, 100000]. Default 3.
   int max_consecutive_failures = 3;
+  /// RoundOptions::failure_memory and avoid_radius_m (in (0, 1] m). Defaults false and 0.02 m.
+  bool failure_memory = false;
+  double avoid_radius_m = 0.02;
   /// How external planners run.
   ExternalOptions external;
   /// The trial's descent policy (trial.h): "push" (default), "stop" or "abort".

@@ -94,6 +94,20 @@ struct GripperModel {
   double FingerTipOffsetFromTcp() const;
 };
 
+/// One collision box of the gripper, posed in the world.
+struct PosedGripperBox {
+  int part = 0;  ///< kPalmUserIndex, kLeftFingerUserIndex or kRightFingerUserIndex
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();  ///< box centre and axes in the world
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();         ///< full side lengths [m]
+};
+
+/// Every collision box of the gripper with its TCP at X_WT and the pads `opening_m` apart, by the
+/// URDF's kinematics (the same boxes and poses the Gripper's Bullet bodies get): the palm's boxes,
+/// then the left finger's, then the right finger's. Throws std::invalid_argument for an opening
+/// outside the model's range (JointForOpening) or a non-finite pose.
+std::vector<PosedGripperBox> GripperBoxesAt(const GripperModel& model,
+                                            const Eigen::Isometry3d& X_WT, double opening_m);
+
 /// Path of the bundled gripper, robots/dbp_2f85.urdf.
 std::string DefaultGripperUrdfPath();
 

@@ -48,6 +48,15 @@ struct RoundOptions {
   /// trial, so each trial depends only on the object poses and velocities, not on cached
   /// contacts (SIM-NOTES). Default true.
   bool rebuild_before_trial = true;
+  /// Failure memory: after a failed attempt, its grasp point (p_CG) becomes a place the next
+  /// plans keep away from (PlanInput::avoid, radius avoid_radius_m); a success clears the memory,
+  /// since the scene has changed. Without it a deterministic planner proposes the same failing
+  /// grasp until the round gives up. Not in the paper. Default false.
+  bool failure_memory = false;
+  /// Radius of a remembered place [m], in (0, 1]. Default 0.02: a failed grasp's centre moves by
+  /// a few millimetres when the scene settles again, and 20 mm keeps the planner off a 40 mm
+  /// bottle it failed on without ruling out a neighbour.
+  double avoid_radius_m = 0.02;
   /// If set, called after each attempt's trial (before the settle) with the attempt, the frame
   /// the planner saw (noise applied) and the planner's whole result, e.g. to save pictures.
   /// Called on the thread that runs the round. Default: none.
@@ -57,6 +66,9 @@ struct RoundOptions {
   /// (external.h runs one as a command). It must return kOk with at least one grasp, or kNoGrasp,
   /// which ends the round. Default: none (dbp::Plan).
   std::function<PlanResult(const PlanInput&, const PlannerOptions&)> plan_function;
+  /// The planner's name in the round's JSON and summary (e.g. "oracle" for a plan_function).
+  /// Empty (default) = ToString(planner.method).
+  std::string planner_label;
 
   /// Throws std::invalid_argument naming the field ("round.<field>", or the planner's/trial's own
   /// field names) and the bad value.
@@ -97,6 +109,7 @@ struct RoundResult {
   RoundStop stop = RoundStop::kEmpty;
   std::string message;           ///< why it stopped (the planner's message for kNoGrasp)
   Method method = Method::kDbp;
+  std::string planner_label;     ///< RoundOptions::planner_label, or ToString(method)
   uint64_t seed = 0;
   std::vector<Attempt> attempts;
   int objects_at_start = 0;      ///< objects present when the round began

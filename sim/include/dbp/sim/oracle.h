@@ -1,0 +1,132 @@
+// The world's-ceiling planner: a simulation-only grasp planner that reads the ground truth (every
+// object's pose and collision shape, the container, the gripper model) instead of the depth
+// image. It answers "what does a planner that knows the exact scene achieve in this world?": if
+// it fails, either the world or the trial is wrong, or a real robot would fail there too.
+//
+// It never looks at the outcome of the grasp it proposes (no trial in a copy of the world). Per
+// attempt: the objects whose top the camera sees, highest first; for each, top-down grasps with
+// the closing direction every angle_step_deg and the centre on and beside the object's centre of
+// mass; the opening is the object's extent along the closing direction inside the finger pads'
+// band (its exact cross-section, from the convex parts' surfaces) plus a margin; the whole gripper
+// (palm and both fingers at that opening, grown by a clearance) is swept down the vertical
+// descent against every other object, the target and the container with Bullet's
+// convexSweepTest, and the reach is as deep as the sweep lets every part go. Grasps whose two pad
+// contacts are antipodal (both surface normals within the friction cone of the closing line) come
+// first, then the centre closest to the centre of mass. The first collision-free grasp of an
+// object in that order is its grasp; the first object with an antipodal one is grasped (failing
+// that, the highest object with any collision-free grasp).
+//
+// Frames and units as in world.h and trial.h (W: z up, floor at z = 0; TCP frame T: x_T closing,
+// z_T approach). The result is a dbp::PlanResult in the camera frame, like every planner's, so it
+// runs through the same round, records, summary and pictures.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "dbp/planner.h"
+#include "dbp/sim/catalogue.h"
+#include "dbp/sim/gripper.h"
+#include "dbp/sim/world.h"
+
+namespace dbp::sim {
+
+struct OracleOptions {
+  /// Closing directions every this many degrees over [0, 180), in [1, 10]. Default 10 (the
+  /// coarsest the world's-ceiling issue allows; 18 directions).
+  double angle_step_deg = 10.0;
+  /// Grasp centres on the closing line through the centre of mass and on lines this far beside
+  /// it on both sides [m], in [0.001, 0.05]. Default 8 mm: a third of the 22 mm pad.
+  double offset_step_m = 0.008;
+  /// Lines beside the centre of mass on each side, in [0, 10]. Default 2 (5 lines: 0, +-8,
+  /// +-16 mm).
+  int offset_count = 2;
+  /// The opening is the object's extent plus this on each side [m], in [0, 0.05]. Default 6 mm:
+  /// a 2F-85 with 85 mm of stroke then takes objects up to 73 mm across.
+  double opening_margin_m = 0.006;
+  /// Where the stroke does not leave opening_margin_m, down to this per side [m], in
+  /// [0, opening_margin_m]. Default 3 mm: objects up to 79 mm across.
+  double min_opening_margin_m = 0.003;
+  /// The gripper's boxes are grown by this on every side in the descent sweeps [m], in
+  /// [0, 0.01]. Default 2 mm: the trial checks contacts every 2 mm, and a sweep that only just
+  /// clears would leave the result to rounding. Must stay below min_opening_margin_m.
+  double clearance_m = 0.002;
+  /// The finger tips stop this far above the floor [m], in [0, 0.05]. Default 2 mm.
+  double tip_clearance_m = 0.002;
+  /// The pads must reach at least this far below the object's top [m] (or 60 % of the object's
+  /// height, if less), in [0.001, 0.1]. Default 20 mm: a third of the 2F-85's 60 mm finger.
+  double min_grip_depth_m = 0.02;
+  /// Objects with fewer pixels in the noise-free id image are not candidates (their top is not
+  /// visible), in [1, 10000]. Default 20 px (about 8 x 8 mm at the bin floor).
+  int min_visible_px = 20;
+  /// Friction coefficient of the finger pads (the trial's; the friction cone of a pad contact is
+  /// atan(pad_friction * object friction), Bullet's product of the two), in (0, 5]. Default 1.0
+  /// (GripperPhysicsOptions::finger_friction).
+  double pad_friction = 1.0;
+  /// The trial's start above the highest point of the scene [m] (TrialOptions::
+  /// start_clearance_m), where the sweeps start, in [0.001, 1]. Default 0.03.
+  double start_clearance_m = 0.03;
+  /// Surface tolerance of the objects' tessellations [m], in [1e-4, 0.005]. Default 1 mm.
+  double mesh_error_m = 0.001;
+
+  /// Throws std::invalid_argument naming the field ("oracle.<field>") and the bad value.
+  void Validate() const;
+};
+
+/// One candidate of the oracle, in the world.
+struct OracleCandidate {
+  int object_id = 0;
+  double yaw_rad = 0.0;        ///< closing direction from +x_W towards +y_W
+  Eigen::Vector2d centre_xy = Eigen::Vector2d::Zero();  ///< grasp centre [m]
+  double width_m = 0.0;        ///< opening before the descent [m]
+  double extent_m = 0.0;       ///< the object's extent along the closing direction in the band
+  double normal_angle_rad = 0.0;  ///< the larger of the two pad contacts' normal deviations
+  bool antipodal = false;      ///< both deviations within the friction cone
+  double com_offset_m = 0.0;   ///< horizontal distance of the centre from the centre of mass
+};
+
+/// Why candidates were rejected in one plan (for the no-grasp message and the tests).
+struct OracleCounts {
+  int objects_visible = 0;
+  int candidates = 0;     ///< enumerated (every object, direction and line that met the object)
+  int too_wide = 0;       ///< wider than the stroke allows
+  int blocked = 0;        ///< the sweep stopped the fingers or the palm above the grip depth
+  int avoided = 0;        ///< in a place to avoid (PlanInput::avoid)
+  int swept = 0;          ///< descents swept
+};
+
+/// The oracle of one World: keeps the objects' tessellations. Not thread-safe (one per round).
+class Oracle {
+ public:
+  /// Throws std::invalid_argument for invalid options.
+  Oracle(const Scene& scene, GripperModel gripper, const OracleOptions& options = OracleOptions());
+
+  /// Plans on `world` as it is now. `input` gives the places to avoid and the intrinsics (its
+  /// depth image is not used); the camera pose is the scene's. kNoGrasp with the counts when no
+  /// visible object has a collision-free grasp. The grasp's cluster_id is the object id.
+  PlanResult Plan(World& world, const PlanInput& input);
+  /// The counts of the last Plan.
+  const OracleCounts& counts() const { return counts_; }
+
+  /// Every candidate of object `id` in the order the oracle tries them (no sweep), for tests.
+  std::vector<OracleCandidate> Candidates(const World& world, int id) const;
+
+ private:
+  struct Mesh {
+    std::vector<Eigen::Vector3d> vertices;  // object frame
+    std::vector<Eigen::Vector3i> triangles;
+  };
+  Scene scene_;
+  GripperModel gripper_;
+  OracleOptions options_;
+  std::vector<Mesh> meshes_;  // index id - 1
+  OracleCounts counts_;
+};
+
+/// A RoundOptions::plan_function that plans with an Oracle on `world` (which must outlive it).
+std::function<PlanResult(const PlanInput&, const PlannerOptions&)> OraclePlanFunction(
+    World& world, const GripperModel& gripper, const OracleOptions& options = OracleOptions());
+
+}  // namespace dbp::sim

@@ -1,0 +1,401 @@
+#include "dbp/sim/oracle.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+
+#include <BulletCollision/CollisionDispatch/btCollisionWorld.h>
+#include <BulletCollision/CollisionShapes/btBoxShape.h>
+#include <BulletDynamics/Dynamics/btRigidBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+
+#include "dbp/sim/camera.h"
+#include "dbp/sim/trial.h"
+
+namespace dbp::sim {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s.precision(9);
+  s << v;
+  return s.str();
+}
+
+void CheckRange(const char* field, double v, double lo, double hi, bool open_lo = false) {
+  if (!std::isfinite(v) || v > hi || (open_lo ? v <= lo : v < lo)) {
+    throw std::invalid_argument(std::string("oracle.") + field + " must be in " +
+                                (open_lo ? "(" : "[") + Num(lo) + ", " + Num(hi) + "], got " +
+                                Num(v));
+  }
+}
+
+btVector3 Bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
+
+btTransform Bt(const Eigen::Isometry3d& x) {
+  const Eigen::Quaterniond q(x.linear());
+  return btTransform(btQuaternion(q.x(), q.y(), q.z(), q.w()), Bt(x.translation()));
+}
+
+// A convex polygon of at most 3 + 4 vertices (a triangle clipped by four planes).
+struct Polygon {
+  std::array<Eigen::Vector3d, 8> p;
+  int n = 0;
+};
+
+// Keeps the part of `in` with n.x <= k (Sutherland-Hodgman, one plane).
+Polygon ClipHalfSpace(const Polygon& in, const Eigen::Vector3d& n, double k) {
+  Polygon out;
+  for (int i = 0; i < in.n; ++i) {
+    const Eigen::Vector3d& a = in.p[i];
+    const Eigen::Vector3d& b = in.p[(i + 1) % in.n];
+    const double da = n.dot(a) - k, db = n.dot(b) - k;
+    if (da <= 0.0) out.p[out.n++] = a;
+    if ((da < 0.0 && db > 0.0) || (da > 0.0 && db < 0.0)) {
+      out.p[out.n++] = a + (b - a) * (da / (da - db));
+    }
+  }
+  return out;
+}
+
+// The object's surface inside the pads' band: its extent along the closing direction d and, at
+// each end, the surface normal best aligned with the pad pushing there.
+struct BandExtent {
+  bool hit = false;
+  double lo = 0.0, hi = 0.0;              // along d
+  double cos_lo = -1.0, cos_hi = -1.0;    // best cos(normal, -d) at lo and cos(normal, d) at hi
+};
+
+BandExtent ExtentInBand(const std::vector<Eigen::Vector3d>& v,
+                        const std::vector<Eigen::Vector3i>& tris,
+                        const std::vector<Eigen::Vector3d>& normals, const Eigen::Vector3d& d,
+                        const Eigen::Vector3d& e, double e0, double half_width, double z_lo,
+                        double z_hi) {
+  struct Piece {
+    double lo, hi;
+    int tri;
+  };
+  std::vector<Piece> pieces;
+  BandExtent out;
+  const Eigen::Vector3d z(0, 0, 1);
+  for (std::size_t t = 0; t < tris.size(); ++t) {
+    Polygon poly;
+    poly.n = 3;
+    for (int k = 0; k < 3; ++k) poly.p[k] = v[tris[t][k]];
+    // Quick rejection on the band and the height range.
+    double emin = 1e30, emax = -1e30, zmin = 1e30, zmax = -1e30;
+    for (int k = 0; k < 3; ++k) {
+      const double ek = e.dot(poly.p[k]);
+      emin = std::min(emin, ek);
+      emax = std::max(emax, ek);
+      zmin = std::min(zmin, poly.p[k].z());
+      zmax = std::max(zmax, poly.p[k].z());
+    }
+    if (emin > e0 + half_width || emax < e0 - half_width || zmin > z_hi || zmax < z_lo) continue;
+    poly = ClipHalfSpace(poly, e, e0 + half_width);
+    if (poly.n) poly = ClipHalfSpace(poly, -e, -(e0 - half_width));
+    if (poly.n) poly = ClipHalfSpace(poly, z, z_hi);
+    if (poly.n) poly = ClipHalfSpace(poly, -z, -z_lo);
+    if (poly.n == 0) continue;
+    Piece piece{1e30, -1e30, static_cast<int>(t)};
+    for (int k = 0; k < poly.n; ++k) {
+      const double dk = d.dot(poly.p[k]);
+      piece.lo = std::min(piece.lo, dk);
+      piece.hi = std::max(piece.hi, dk);
+    }
+    pieces.push_back(piece);
+    if (!out.hit) {
+      out.lo = piece.lo;
+      out.hi = piece.hi;
+      out.hit = true;
+    } else {
+      out.lo = std::min(out.lo, piece.lo);
+      out.hi = std::max(out.hi, piece.hi);
+    }
+  }
+  if (!out.hit) return out;
+  // The pads touch the surface where it is extreme along d (within a millimetre); of the faces
+  // there, the best aligned one carries the contact.
+  constexpr double kTol = 0.001;
+  for (const Piece& p : pieces) {
+    const Eigen::Vector3d& n = normals[p.tri];
+    if (p.hi >= out.hi - kTol) out.cos_hi = std::max(out.cos_hi, n.dot(d));
+    if (p.lo <= out.lo + kTol) out.cos_lo = std::max(out.cos_lo, -n.dot(d));
+  }
+  return out;
+}
+
+// The highest point of everything but a gripper: the trial's start reference.
+double SceneTop(const btCollisionWorld& world) {
+  double top = 0.0;
+  const btCollisionObjectArray& all = world.getCollisionObjectArray();
+  for (int i = 0; i < all.size(); ++i) {
+    const btCollisionObject* obj = all[i];
+    if (obj->getUserIndex() < 0) continue;
+    btVector3 lo, hi;
+    obj->getCollisionShape()->getAabb(obj->getWorldTransform(), lo, hi);
+    if (std::isfinite(hi.z()) && hi.z() < 1e3) top = std::max(top, double(hi.z()));
+  }
+  return top;
+}
+
+// Sweeps: the first-hit fraction of a shape moved from `from` to `to` through the world (1 = no
+// hit). Gripper parts (negative user index) are never in the world while planning.
+double SweepFraction(const btCollisionWorld& world, const btConvexShape& shape,
+                     const btTransform& from, const btTransform& to) {
+  btCollisionWorld::ClosestConvexResultCallback cb(from.getOrigin(), to.getOrigin());
+  cb.m_collisionFilterGroup = btBroadphaseProxy::AllFilter;
+  cb.m_collisionFilterMask = btBroadphaseProxy::AllFilter;
+  world.convexSweepTest(&shape, from, to, cb, 0.0);
+  return cb.hasHit() ? cb.m_closestHitFraction : 1.0;
+}
+
+}  // namespace
+
+void OracleOptions::Validate() const {
+  CheckRange("angle_step_deg", angle_step_deg, 1.0, 10.0);
+  CheckRange("offset_step_m", offset_step_m, 0.001, 0.05);
+  if (offset_count < 0 || offset_count > 10) {
+    throw std::invalid_argument("oracle.offset_count must be in [0, 10], got " +
+                                std::to_string(offset_count));
+  }
+  CheckRange("opening_margin_m", opening_margin_m, 0.0, 0.05);
+  CheckRange("min_opening_margin_m", min_opening_margin_m, 0.0, opening_margin_m);
+  CheckRange("clearance_m", clearance_m, 0.0, 0.01);
+  if (!(clearance_m < min_opening_margin_m) && min_opening_margin_m > 0.0) {
+    throw std::invalid_argument("oracle.clearance_m must be below oracle.min_opening_margin_m (" +
+                                Num(min_opening_margin_m) + "), got " + Num(clearance_m));
+  }
+  CheckRange("tip_clearance_m", tip_clearance_m, 0.0, 0.05);
+  CheckRange("min_grip_depth_m", min_grip_depth_m, 0.001, 0.1);
+  if (min_visible_px < 1 || min_visible_px > 10000) {
+    throw std::invalid_argument("oracle.min_visible_px must be in [1, 10000], got " +
+                                std::to_string(min_visible_px));
+  }
+  CheckRange("pad_friction", pad_friction, 0.0, 5.0, true);
+  CheckRange("start_clearance_m", start_clearance_m, 0.001, 1.0);
+  CheckRange("mesh_error_m", mesh_error_m, 1e-4, 0.005);
+}
+
+Oracle::Oracle(const Scene& scene, GripperModel gripper, const OracleOptions& options)
+    : scene_(scene), gripper_(std::move(gripper)), options_(options) {
+  options_.Validate();
+  meshes_.reserve(scene_.objects.size());
+  for (const ObjectType& type : scene_.objects) {
+    const TriangleMesh m = Triangulate(type, options_.mesh_error_m);
+    meshes_.push_back({m.vertices_m, m.triangles});
+  }
+}
+
+std::vector<OracleCandidate> Oracle::Candidates(const World& world, int id) const {
+  const Mesh& mesh = meshes_.at(id - 1);
+  const Eigen::Isometry3d X_WO = world.ObjectPose(id);
+  std::vector<Eigen::Vector3d> v(mesh.vertices.size());
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = X_WO * mesh.vertices[i];
+  std::vector<Eigen::Vector3d> normals(mesh.triangles.size());
+  for (std::size_t t = 0; t < normals.size(); ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    normals[t] = (v[tri[1]] - v[tri[0]]).cross(v[tri[2]] - v[tri[0]]).normalized();
+  }
+  double top = -1e30, bottom = 1e30;
+  for (const Eigen::Vector3d& p : v) {
+    top = std::max(top, p.z());
+    bottom = std::min(bottom, p.z());
+  }
+  const btRigidBody* body = world.object_body(id);
+  Eigen::Vector2d com = X_WO.translation().head<2>();
+  if (body) {
+    const btVector3 c = body->getCenterOfMassPosition();
+    com = Eigen::Vector2d(c.x(), c.y());
+  }
+  // The pads span the finger length below the palm; the palm cannot go below the object's top.
+  const double z_lo = std::max(bottom, top - gripper_.FingerLengthBelowPalm());
+  double pad_width = 0.0;
+  for (const GripperBox& b : gripper_.left.boxes) pad_width = std::max(pad_width, b.size_m.y());
+  const double half_band = 0.5 * pad_width + options_.clearance_m;
+  const double stroke = gripper_.MaxOpening();
+  const double mu = options_.pad_friction * scene_.objects[id - 1].friction;
+  const double cone_cos = std::cos(std::atan(mu));
+
+  std::vector<OracleCandidate> out;
+  const int directions = static_cast<int>(std::ceil(180.0 / options_.angle_step_deg - 1e-9));
+  for (int k = 0; k < directions; ++k) {
+    const double yaw = k * options_.angle_step_deg * M_PI / 180.0;
+    const Eigen::Vector3d d(std::cos(yaw), std::sin(yaw), 0.0);
+    const Eigen::Vector3d e(-std::sin(yaw), std::cos(yaw), 0.0);
+    for (int j = -options_.offset_count; j <= options_.offset_count; ++j) {
+      const Eigen::Vector2d line = com + j * options_.offset_step_m * e.head<2>();
+      const double e0 = e.head<2>().dot(line);
+      const BandExtent ext = ExtentInBand(v, mesh.triangles, normals, d, e, e0, half_band, z_lo, top);
+      if (!ext.hit) continue;
+      OracleCandidate c;
+      c.object_id = id;
+      c.yaw_rad = yaw;
+      c.extent_m = ext.hi - ext.lo;
+      c.width_m = std::min(stroke, c.extent_m + 2.0 * options_.opening_margin_m);
+      const double mid = 0.5 * (ext.lo + ext.hi);
+      c.centre_xy = line + (mid - d.head<2>().dot(line)) * d.head<2>();
+      const double worst_cos = std::min(ext.cos_lo, ext.cos_hi);
+      c.normal_angle_rad = std::acos(std::clamp(worst_cos, -1.0, 1.0));
+      c.antipodal = worst_cos >= cone_cos;
+      c.com_offset_m = (c.centre_xy - com).norm();
+      out.push_back(c);
+    }
+  }
+  std::stable_sort(out.begin(), out.end(), [](const OracleCandidate& a, const OracleCandidate& b) {
+    if (a.antipodal != b.antipodal) return a.antipodal;
+    if (std::abs(a.com_offset_m - b.com_offset_m) > 1e-4) return a.com_offset_m < b.com_offset_m;
+    return a.normal_angle_rad < b.normal_angle_rad;
+  });
+  return out;
+}
+
+PlanResult Oracle::Plan(World& world, const PlanInput& input) {
+  ValidateAvoidPlaces(input.avoid);
+  counts_ = OracleCounts();
+  PlanResult result;
+  const CameraSpec& camera = scene_.camera;
+  const Intrinsics& k = camera.intrinsics;
+  const Eigen::Isometry3d X_CW = camera.X_WC.inverse();
+
+  // Visible objects (noise-free id image), highest first.
+  const Frame frame = world.Render();
+  std::map<int, int> pixels;
+  for (int r = 0; r < frame.ids.rows; ++r) {
+    const uint16_t* row = frame.ids.ptr<uint16_t>(r);
+    for (int c = 0; c < frame.ids.cols; ++c) {
+      if (row[c] > 0) ++pixels[row[c]];
+    }
+  }
+  struct Visible {
+    int id;
+    double top;
+    double bottom;
+  };
+  std::vector<Visible> visible;
+  for (const auto& [id, n] : pixels) {
+    if (n < options_.min_visible_px || !world.IsPresent(id)) continue;
+    const Mesh& mesh = meshes_.at(id - 1);
+    const Eigen::Isometry3d X_WO = world.ObjectPose(id);
+    double top = -1e30, bottom = 1e30;
+    for (const Eigen::Vector3d& p : mesh.vertices) {
+      const double z = (X_WO * p).z();
+      top = std::max(top, z);
+      bottom = std::min(bottom, z);
+    }
+    visible.push_back({id, top, bottom});
+  }
+  std::stable_sort(visible.begin(), visible.end(),
+                   [](const Visible& a, const Visible& b) { return a.top > b.top; });
+  counts_.objects_visible = static_cast<int>(visible.size());
+
+  const btCollisionWorld& cw = world.dynamics_world();
+  const double start_z = SceneTop(cw) + options_.start_clearance_m + gripper_.FingerTipOffsetFromTcp();
+  const double z_min = options_.tip_clearance_m + options_.clearance_m;
+  // The sweep shapes: every gripper box grown by the clearance.
+  std::vector<std::unique_ptr<btBoxShape>> shapes;
+  for (const PosedGripperBox& b :
+       GripperBoxesAt(gripper_, TopDownPose(Eigen::Vector3d::Zero(), 0.0), gripper_.MaxOpening())) {
+    auto box = std::make_unique<btBoxShape>(
+        Bt(Eigen::Vector3d(0.5 * b.size_m + Eigen::Vector3d::Constant(options_.clearance_m))));
+    box->setMargin(0.001);
+    shapes.push_back(std::move(box));
+  }
+
+  struct Found {
+    OracleCandidate c;
+    double reach_z;
+  };
+  std::optional<Found> fallback;
+  std::optional<Found> chosen;
+  for (const Visible& obj : visible) {
+    const double required =
+        std::min(options_.min_grip_depth_m, 0.6 * (obj.top - obj.bottom));
+    const std::vector<OracleCandidate> candidates = Candidates(world, obj.id);
+    counts_.candidates += static_cast<int>(candidates.size());
+    for (const OracleCandidate& c : candidates) {
+      if (c.extent_m + 2.0 * options_.min_opening_margin_m > gripper_.MaxOpening()) {
+        ++counts_.too_wide;
+        continue;
+      }
+      ++counts_.swept;
+      const Eigen::Vector3d top_p(c.centre_xy.x(), c.centre_xy.y(), start_z);
+      const Eigen::Vector3d bottom_p(c.centre_xy.x(), c.centre_xy.y(), z_min);
+      const std::vector<PosedGripperBox> from =
+          GripperBoxesAt(gripper_, TopDownPose(top_p, c.yaw_rad), c.width_m);
+      double reach = z_min;
+      for (std::size_t b = 0; b < from.size(); ++b) {
+        Eigen::Isometry3d to = from[b].X_WB;
+        to.translation().z() -= start_z - z_min;
+        const double f = SweepFraction(cw, *shapes[b], Bt(from[b].X_WB), Bt(to));
+        reach = std::max(reach, start_z - f * (start_z - z_min));
+      }
+      if (reach > obj.top - required) {
+        ++counts_.blocked;
+        continue;
+      }
+      const Eigen::Vector3d p_CG = X_CW * Eigen::Vector3d(c.centre_xy.x(), c.centre_xy.y(), reach);
+      if (InAvoidPlace(input.avoid, p_CG)) {
+        ++counts_.avoided;
+        continue;
+      }
+      const Found f{c, reach};
+      if (c.antipodal) {
+        chosen = f;
+      } else if (!fallback) {
+        fallback = f;
+      }
+      break;  // the object's first collision-free candidate is its grasp
+    }
+    if (chosen) break;
+  }
+  if (!chosen) chosen = fallback;
+  if (!chosen) {
+    std::ostringstream os;
+    os << "no collision-free grasp on the " << counts_.objects_visible << " visible objects ("
+       << counts_.candidates << " candidates: " << counts_.too_wide << " too wide, "
+       << counts_.blocked << " blocked on the descent, " << counts_.avoided
+       << " in places to avoid)";
+    result.status = PlanStatus::kNoGrasp;
+    result.message = os.str();
+    return result;
+  }
+
+  const OracleCandidate& c = chosen->c;
+  Grasp g;
+  g.cluster_id = c.object_id;
+  g.p_CG = X_CW * Eigen::Vector3d(c.centre_xy.x(), c.centre_xy.y(), chosen->reach_z);
+  const Eigen::Vector3d x_C =
+      X_CW.linear() * Eigen::Vector3d(std::cos(c.yaw_rad), std::sin(c.yaw_rad), 0.0);
+  const Eigen::Vector3d z_C = X_CW.linear() * Eigen::Vector3d(0.0, 0.0, -1.0);
+  g.R_CG.col(0) = x_C;
+  g.R_CG.col(1) = z_C.cross(x_C);
+  g.R_CG.col(2) = z_C;
+  g.center_px = cv::Point2d(k.fx * g.p_CG.x() / g.p_CG.z() + k.cx,
+                            k.fy * g.p_CG.y() / g.p_CG.z() + k.cy);
+  double angle = std::atan2(x_C.y(), x_C.x()) * 180.0 / M_PI;
+  angle = std::fmod(angle + 360.0, 180.0);
+  g.angle_deg = angle >= 180.0 ? 0.0 : angle;
+  g.width_m = c.width_m;
+  g.width_px = k.fx * c.width_m / g.p_CG.z();
+  g.reach_depth_m = g.p_CG.z();
+  g.score = c.normal_angle_rad;
+  result.grasps.push_back(g);
+  result.status = PlanStatus::kOk;
+  return result;
+}
+
+std::function<PlanResult(const PlanInput&, const PlannerOptions&)> OraclePlanFunction(
+    World& world, const GripperModel& gripper, const OracleOptions& options) {
+  auto oracle = std::make_shared<Oracle>(world.scene(), gripper, options);
+  World* w = &world;
+  return [oracle, w](const PlanInput& input, const PlannerOptions&) {
+    return oracle->Plan(*w, input);
+  };
+}
+
+}  // namespace dbp::sim
