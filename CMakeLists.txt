@@ -6,6 +6,7 @@ option(DBP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DBP_BUILD_BENCHMARKS "Build the Google Benchmark programs in tests/benchmark" ON)
 option(DBP_BUILD_TOOLS "Build the command-line tools (dbp)" ON)
 option(DBP_BUILD_SIM "Build the Bullet validation world (sim/)" ON)
+option(DBP_BUILD_PYTHON "Build the Python package dbp (pybind11) in python/" ON)
 option(DBP_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (Clang only; implies ASan + UBSan)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -39,6 +40,10 @@ endif()
 if(DBP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(DBP_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()
 
 if(DBP_BUILD_FUZZERS)
