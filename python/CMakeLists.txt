@@ -70,11 +70,11 @@ add_custom_target(dbp_python_files ALL DEPENDS ${_dbp_py_outputs})
 add_dependencies(dbp_python dbp_python_files)
 
 if(NOT DBP_PYTHON_INSTALL_DIR)
-  # The site directory of the interpreter for the install prefix ("purelib" relative to its base),
-  # e.g. lib/python3/dist-packages on Debian.
+  # The interpreter's site directory relative to its install base, e.g. lib/python3.11/dist-packages
+  # for Debian's python3 under /usr/local (its "posix_local" scheme), which is on its sys.path.
   execute_process(
     COMMAND ${Python3_EXECUTABLE} -c
-      "import sysconfig; print(sysconfig.get_path('platlib', vars={'platbase': '', 'base': ''}).lstrip('/'))"
+      "import os, sysconfig; s = sysconfig.get_default_scheme(); b = sysconfig.get_config_var('platbase'); b = os.path.join(b, 'local') if s == 'posix_local' else b; print(os.path.relpath(sysconfig.get_path('platlib', s), b))"
     OUTPUT_VARIABLE _dbp_site OUTPUT_STRIP_TRAILING_WHITESPACE)
   set(DBP_PYTHON_INSTALL_DIR ${_dbp_site} CACHE STRING
       "Where cmake --install puts the dbp package, relative to the prefix (or absolute)")
