@@ -958,10 +958,8 @@ TaskOutput RunCell(const SweepPlan& plan, const SweepPlan::Cell& cell, uint64_t 
     };
   }
   if (cell.method.oracle) {
-    OracleOptions oracle;
-    oracle.pad_friction = round_options.trial.gripper.finger_friction;
-    oracle.start_clearance_m = round_options.trial.start_clearance_m;
-    round_options.plan_function = OraclePlanFunction(world, gripper, oracle);
+    round_options.plan_function =
+        OraclePlanFunction(world, gripper, OracleOptionsFor(round_options.trial));
   }
   RoundResult round;
   std::vector<ExternalPlanResult> calls;

@@ -246,10 +246,17 @@ std::vector<OracleCandidate> Oracle::Candidates(const World& world, int id) cons
       out.push_back(c);
     }
   }
+  // Antipodal first; then the smallest sum of three normalised costs: the contact normals'
+  // deviation (in friction cones), the centre's distance from the centre of mass (in pad widths:
+  // torque about the closing line) and the opening (in strokes: the narrowest cross-section, e.g.
+  // across a bottle rather than along it).
+  const double cone = std::atan(mu);
+  for (OracleCandidate& c : out) {
+    c.cost = c.normal_angle_rad / cone + c.com_offset_m / pad_width + c.extent_m / stroke;
+  }
   std::stable_sort(out.begin(), out.end(), [](const OracleCandidate& a, const OracleCandidate& b) {
     if (a.antipodal != b.antipodal) return a.antipodal;
-    if (std::abs(a.com_offset_m - b.com_offset_m) > 1e-4) return a.com_offset_m < b.com_offset_m;
-    return a.normal_angle_rad < b.normal_angle_rad;
+    return a.cost < b.cost;
   });
   return out;
 }
@@ -327,14 +334,17 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
       const Eigen::Vector3d bottom_p(c.centre_xy.x(), c.centre_xy.y(), z_min);
       const std::vector<PosedGripperBox> from =
           GripperBoxesAt(gripper_, TopDownPose(top_p, c.yaw_rad), c.width_m);
+      // The palm's boxes come first (GripperBoxesAt): the part most often blocked, so most
+      // candidates need one sweep.
       double reach = z_min;
-      for (std::size_t b = 0; b < from.size(); ++b) {
+      const double limit = obj.top - required;
+      for (std::size_t b = 0; b < from.size() && reach <= limit; ++b) {
         Eigen::Isometry3d to = from[b].X_WB;
         to.translation().z() -= start_z - z_min;
         const double f = SweepFraction(cw, *shapes[b], Bt(from[b].X_WB), Bt(to));
         reach = std::max(reach, start_z - f * (start_z - z_min));
       }
-      if (reach > obj.top - required) {
+      if (reach > limit) {
         ++counts_.blocked;
         continue;
       }
@@ -383,10 +393,17 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
   g.width_m = c.width_m;
   g.width_px = k.fx * c.width_m / g.p_CG.z();
   g.reach_depth_m = g.p_CG.z();
-  g.score = c.normal_angle_rad;
+  g.score = c.cost;
   result.grasps.push_back(g);
   result.status = PlanStatus::kOk;
   return result;
+}
+
+OracleOptions OracleOptionsFor(const TrialOptions& trial) {
+  OracleOptions o;
+  o.pad_friction = trial.gripper.finger_friction;
+  o.start_clearance_m = trial.start_clearance_m;
+  return o;
 }
 
 std::function<PlanResult(const PlanInput&, const PlannerOptions&)> OraclePlanFunction(

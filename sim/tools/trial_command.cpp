@@ -77,10 +77,8 @@ int RunTrialCommand(const TrialArgs& args) {
             << populate.settle.removed_ids.size() << " fell out)\n";
 
   if (method.oracle) {
-    OracleOptions oracle;
-    oracle.pad_friction = options.trial.gripper.finger_friction;
-    oracle.start_clearance_m = options.trial.start_clearance_m;
-    options.plan_function = OraclePlanFunction(world, gripper, oracle);
+    options.plan_function =
+        OraclePlanFunction(world, gripper, OracleOptionsFor(options.trial));
     options.planner_label = kOracleMethod;
   }
   RoundResult round = RunRound(world, gripper, options, args.seed);

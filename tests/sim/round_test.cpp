@@ -156,6 +156,45 @@ TEST(RoundTest, ConsecutiveFailuresStopTheRound) {
   EXPECT_EQ(r.objects_left, r.objects_at_start);
 }
 
+// Failure memory: a planner that always grasps the empty floor beside the lone box fails every
+// time; with the memory on, each plan is handed every failed grasp point since the last success.
+TEST(RoundTest, FailureMemoryHandsTheFailedGraspPointsToTheNextPlans) {
+  for (bool memory : {false, true}) {
+    World world(SmallBin({"pudding_box"}));
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = Eigen::Vector3d(0.1, 0.1, 0.0445);
+    world.PlaceObject(1, X);
+    world.Settle();
+    std::vector<std::vector<AvoidPlace>> seen;
+    RoundOptions o = TestOptions(Method::kDbp);
+    o.failure_memory = memory;
+    o.avoid_radius_m = 0.03;
+    o.plan_function = [&](const PlanInput& in, const PlannerOptions&) {
+      seen.push_back(in.avoid);
+      PlanResult r;
+      Grasp g;
+      g.center_px = cv::Point2d(in.intrinsics.cx - 40.0 * seen.size(), in.intrinsics.cy);
+      g.width_m = 0.05;
+      g.reach_depth_m = 0.84;
+      g.p_CG = BackProject(in.intrinsics, g.center_px, g.reach_depth_m);
+      r.grasps.push_back(g);
+      r.status = PlanStatus::kOk;
+      return r;
+    };
+    const RoundResult r = RunRound(world, Model(), o, 3);
+    ASSERT_EQ(r.attempts.size(), 3u) << Summary(r);
+    ASSERT_EQ(seen.size(), 3u);
+    for (std::size_t k = 0; k < seen.size(); ++k) {
+      EXPECT_NE(r.attempts[k].trial.outcome, TrialOutcome::kSuccess);
+      ASSERT_EQ(seen[k].size(), memory ? k : 0u) << "attempt " << k;
+      for (std::size_t j = 0; j < seen[k].size(); ++j) {
+        EXPECT_EQ(seen[k][j].p_C, r.attempts[j].grasp.p_CG);
+        EXPECT_EQ(seen[k][j].radius_m, 0.03);
+      }
+    }
+  }
+}
+
 TEST(RoundTest, JsonHasTheDocumentedKeys) {
   World world(SmallBin({"pudding_box"}));
   world.Populate(9);

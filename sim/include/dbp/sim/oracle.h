@@ -12,7 +12,8 @@
 // descent against every other object, the target and the container with Bullet's
 // convexSweepTest, and the reach is as deep as the sweep lets every part go. Grasps whose two pad
 // contacts are antipodal (both surface normals within the friction cone of the closing line) come
-// first, then the centre closest to the centre of mass. The first collision-free grasp of an
+// first, then the lowest cost: normals best opposed, centre closest to the centre of mass, and the
+// narrowest cross-section (OracleCandidate::cost). The first collision-free grasp of an
 // object in that order is its grasp; the first object with an antipodal one is grasped (failing
 // that, the highest object with any collision-free grasp).
 //
@@ -29,6 +30,7 @@
 #include "dbp/planner.h"
 #include "dbp/sim/catalogue.h"
 #include "dbp/sim/gripper.h"
+#include "dbp/sim/trial.h"
 #include "dbp/sim/world.h"
 
 namespace dbp::sim {
@@ -85,6 +87,9 @@ struct OracleCandidate {
   double normal_angle_rad = 0.0;  ///< the larger of the two pad contacts' normal deviations
   bool antipodal = false;      ///< both deviations within the friction cone
   double com_offset_m = 0.0;   ///< horizontal distance of the centre from the centre of mass
+  /// The ranking cost among candidates of the same antipodality (lower is better):
+  /// normal_angle / friction-cone angle + com_offset / pad width + extent / stroke.
+  double cost = 0.0;
 };
 
 /// Why candidates were rejected in one plan (for the no-grasp message and the tests).
@@ -124,6 +129,9 @@ class Oracle {
   std::vector<Mesh> meshes_;  // index id - 1
   OracleCounts counts_;
 };
+
+/// Default oracle options matched to a trial: its pad friction and start clearance.
+OracleOptions OracleOptionsFor(const TrialOptions& trial);
 
 /// A RoundOptions::plan_function that plans with an Oracle on `world` (which must outlive it).
 std::function<PlanResult(const PlanInput&, const PlannerOptions&)> OraclePlanFunction(

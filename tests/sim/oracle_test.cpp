@@ -1,0 +1,220 @@
+// The world's-ceiling oracle on scenes built here: the cross-section it grasps, a descent it
+// refuses because the palm would meet a tall neighbour, the places to avoid, bad options; and the
+// gripper's posed boxes it sweeps.
+#include "dbp/sim/oracle.h"
+
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "dbp/sim/round.h"
+#include "dbp/sim/trial.h"
+
+namespace dbp::sim {
+namespace {
+
+const GripperModel& Model() {
+  static const GripperModel m = LoadGripperUrdf(DefaultGripperUrdfPath());
+  return m;
+}
+
+ObjectType Box(const std::string& name, const Eigen::Vector3d& size, double mass) {
+  ObjectType t;
+  t.name = name;
+  ShapePart p;
+  p.kind = PartKind::kBox;
+  p.size_m = size;
+  t.parts.push_back(p);
+  t.mass_kg = mass;
+  return t;
+}
+
+// A table with the given boxes standing on it, axis-aligned, centres at (x, y).
+struct Placed {
+  ObjectType type;
+  Eigen::Vector2d xy;
+};
+std::unique_ptr<World> Table(const std::vector<Placed>& objects) {
+  Scene s;
+  s.name = "oracle-table";
+  s.container.kind = ContainerSpec::Kind::kTable;
+  s.container.inner_size_m = Eigen::Vector3d(0.48, 0.39, 0.0);
+  for (const Placed& p : objects) s.objects.push_back(p.type);
+  auto world = std::make_unique<World>(s);
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = Eigen::Vector3d(objects[i].xy.x(), objects[i].xy.y(),
+                                      0.5 * objects[i].type.parts[0].size_m.z());
+    world->PlaceObject(static_cast<int>(i) + 1, X);
+  }
+  world->Settle();
+  return world;
+}
+
+PlanInput Input(const World& world) {
+  PlanInput in;
+  in.intrinsics = world.scene().camera.intrinsics;
+  return in;
+}
+
+// Smallest angle between two closing lines [rad] (yaw and yaw + pi are the same grasp).
+double LineAngle(double a, double b) {
+  const double d = std::fmod(std::abs(a - b), M_PI);
+  return std::min(d, M_PI - d);
+}
+
+TEST(Oracle, ClosesAcrossTheNarrowSideOfALoneBoxAndLiftsIt) {
+  auto world = Table({{Box("brick", {0.06, 0.03, 0.04}, 0.1), {0.0, 0.0}}});
+  Oracle oracle(world->scene(), Model());
+  const std::vector<OracleCandidate> candidates = oracle.Candidates(*world, 1);
+  ASSERT_FALSE(candidates.empty());
+  const OracleCandidate& best = candidates.front();
+  EXPECT_TRUE(best.antipodal);
+  EXPECT_NEAR(LineAngle(best.yaw_rad, M_PI / 2), 0.0, 1e-3);  // along y: the 30 mm side
+  EXPECT_NEAR(best.extent_m, 0.03, 2e-4);
+  EXPECT_NEAR(best.width_m, 0.03 + 2 * OracleOptions().opening_margin_m, 2e-4);
+
+  const PlanResult plan = oracle.Plan(*world, Input(*world));
+  ASSERT_EQ(plan.status, PlanStatus::kOk) << plan.message;
+  ASSERT_EQ(plan.grasps.size(), 1u);
+  EXPECT_EQ(plan.grasps[0].cluster_id, 1);
+  const WorldGrasp g = ToWorldGrasp(plan.grasps[0], world->scene().camera.X_WC);
+  EXPECT_NEAR(LineAngle(g.yaw_rad, M_PI / 2), 0.0, 1e-6);
+  EXPECT_NEAR(g.p_WG.head<2>().norm(), 0.0, 2e-3);
+  // As deep as the fingers go: the tips stop just above the table.
+  EXPECT_LT(g.p_WG.z(), 0.01);
+  // The image-side numbers agree with the world-side ones.
+  const Eigen::Vector3d p_W = world->scene().camera.X_WC * plan.grasps[0].p_CG;
+  EXPECT_NEAR((p_W - g.p_WG).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(plan.grasps[0].reach_depth_m, plan.grasps[0].p_CG.z(), 1e-12);
+
+  const TrialResult t = RunTrial(world->dynamics_world(), Model(), g);
+  EXPECT_EQ(t.outcome, TrialOutcome::kSuccess) << t.reason;
+  EXPECT_FALSE(t.descent_blocked);
+}
+
+// A 40 mm cube 45 mm from a 250 mm tall block: closing along x puts the 115 mm palm on the block;
+// only directions close to y leave the palm room.
+TEST(Oracle, RefusesADescentThatPutsThePalmOnATallNeighbour) {
+  auto world = Table({{Box("cube", {0.04, 0.04, 0.04}, 0.1), {0.0, 0.0}},
+                      {Box("tower", {0.10, 0.10, 0.25}, 2.0), {0.095, 0.0}}});
+  Oracle oracle(world->scene(), Model());
+  // The cube's best cross-section on its own merits (no sweep) closes along x: a square box ties
+  // x and y, and x comes first. That descent meets the tower.
+  const std::vector<OracleCandidate> candidates = oracle.Candidates(*world, 1);
+  ASSERT_FALSE(candidates.empty());
+  ASSERT_NEAR(LineAngle(candidates.front().yaw_rad, 0.0), 0.0, 1e-9);
+  WorldGrasp naive;
+  naive.p_WG = Eigen::Vector3d(candidates.front().centre_xy.x(), candidates.front().centre_xy.y(),
+                               0.01);
+  naive.yaw_rad = candidates.front().yaw_rad;
+  naive.width_m = candidates.front().width_m;
+  world->Rebuild();
+  TrialOptions abort;
+  abort.on_descent_contact = DescentContactPolicy::kAbort;
+  const TrialResult blocked = RunTrial(world->dynamics_world(), Model(), naive, abort);
+  EXPECT_EQ(blocked.outcome, TrialOutcome::kCollisionOnDescent) << blocked.reason;
+
+  world->Rebuild();
+  const PlanResult plan = oracle.Plan(*world, Input(*world));
+  ASSERT_EQ(plan.status, PlanStatus::kOk) << plan.message;
+  EXPECT_EQ(plan.grasps[0].cluster_id, 1);  // the tower is too wide for the stroke
+  EXPECT_GT(oracle.counts().blocked, 0);
+  EXPECT_GT(oracle.counts().too_wide, 0);
+  const WorldGrasp g = ToWorldGrasp(plan.grasps[0], world->scene().camera.X_WC);
+  EXPECT_GT(LineAngle(g.yaw_rad, 0.0), M_PI / 4);
+  world->Rebuild();
+  const TrialResult t = RunTrial(world->dynamics_world(), Model(), g, abort);
+  EXPECT_FALSE(t.descent_blocked) << t.reason;
+  EXPECT_EQ(t.outcome, TrialOutcome::kSuccess) << t.reason;
+}
+
+TEST(Oracle, HonoursThePlacesToAvoid) {
+  auto world = Table({{Box("brick", {0.06, 0.03, 0.04}, 0.1), {-0.1, 0.0}},
+                      {Box("brick", {0.06, 0.03, 0.06}, 0.1), {0.1, 0.05}}});
+  Oracle oracle(world->scene(), Model());
+  PlanInput in = Input(*world);
+  const PlanResult first = oracle.Plan(*world, in);
+  ASSERT_EQ(first.status, PlanStatus::kOk) << first.message;
+  EXPECT_EQ(first.grasps[0].cluster_id, 2);  // the higher one first
+
+  in.avoid.push_back({first.grasps[0].p_CG, 0.05});
+  const PlanResult second = oracle.Plan(*world, in);
+  ASSERT_EQ(second.status, PlanStatus::kOk) << second.message;
+  EXPECT_EQ(second.grasps[0].cluster_id, 1);
+  EXPECT_GT(oracle.counts().avoided, 0);
+
+  in.avoid.push_back({second.grasps[0].p_CG, 0.05});
+  const PlanResult none = oracle.Plan(*world, in);
+  EXPECT_EQ(none.status, PlanStatus::kNoGrasp);
+  EXPECT_NE(none.message.find("in places to avoid"), std::string::npos) << none.message;
+}
+
+TEST(Oracle, AnEmptyTableHasNoGrasp) {
+  auto world = Table({{Box("brick", {0.06, 0.03, 0.04}, 0.1), {0.0, 0.0}}});
+  world->RemoveObject(1);
+  Oracle oracle(world->scene(), Model());
+  const PlanResult r = oracle.Plan(*world, Input(*world));
+  EXPECT_EQ(r.status, PlanStatus::kNoGrasp);
+  EXPECT_NE(r.message.find("0 visible objects"), std::string::npos) << r.message;
+}
+
+TEST(Oracle, BadOptionsAreRefusedByName) {
+  const auto message = [](const auto& set) {
+    OracleOptions o;
+    set(o);
+    try {
+      o.Validate();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const double nan = std::nan("");
+  EXPECT_NE(message([](OracleOptions& o) { o.angle_step_deg = 12; }).find("oracle.angle_step_deg"),
+            std::string::npos);
+  EXPECT_NE(message([&](OracleOptions& o) { o.offset_step_m = nan; }).find("oracle.offset_step_m"),
+            std::string::npos);
+  EXPECT_NE(message([](OracleOptions& o) { o.offset_count = -1; }).find("oracle.offset_count"),
+            std::string::npos);
+  EXPECT_NE(message([](OracleOptions& o) { o.min_opening_margin_m = 0.01; })
+                .find("oracle.min_opening_margin_m"),
+            std::string::npos);
+  EXPECT_NE(message([](OracleOptions& o) { o.clearance_m = 0.004; }).find("oracle.clearance_m"),
+            std::string::npos);
+  EXPECT_NE(message([](OracleOptions& o) { o.min_visible_px = 0; }).find("oracle.min_visible_px"),
+            std::string::npos);
+  EXPECT_NE(message([](OracleOptions& o) { o.pad_friction = 0; }).find("oracle.pad_friction"),
+            std::string::npos);
+  EXPECT_EQ(message([](OracleOptions&) {}), "no error");
+}
+
+// The posed boxes follow the URDF: the pads `opening` apart along x_T, the palm's underside the
+// finger length above the TCP, whatever the pose.
+TEST(GripperBoxes, PadsAreTheOpeningApartAndThePalmSitsAboveTheFingers) {
+  const GripperModel& m = Model();
+  const Eigen::Isometry3d X_WT = TopDownPose(Eigen::Vector3d(0.1, -0.2, 0.3), 0.7);
+  const Eigen::Vector3d x_T = X_WT.linear().col(0);
+  for (double opening : {m.MinOpening() + 1e-3, 0.04, m.MaxOpening()}) {
+    const std::vector<PosedGripperBox> boxes = GripperBoxesAt(m, X_WT, opening);
+    ASSERT_EQ(boxes.size(), 3u);
+    ASSERT_EQ(boxes[0].part, kPalmUserIndex);
+    ASSERT_EQ(boxes[1].part, kLeftFingerUserIndex);
+    ASSERT_EQ(boxes[2].part, kRightFingerUserIndex);
+    // Inner faces: the left finger's largest and the right finger's smallest coordinate on x_T.
+    const auto along = [&](const PosedGripperBox& b, double sign) {
+      const Eigen::Vector3d c = b.X_WB.translation() - X_WT.translation();
+      const double half = 0.5 * (b.X_WB.linear().transpose() * x_T).cwiseAbs().dot(b.size_m);
+      return c.dot(x_T) + sign * half;
+    };
+    EXPECT_NEAR(along(boxes[2], -1) - along(boxes[1], +1), opening, 1e-9);
+    // The palm's underside (world z: the approach is -z_W) is the finger length above the tips.
+    const double palm_bottom = boxes[0].X_WB.translation().z() - 0.5 * boxes[0].size_m.z();
+    EXPECT_NEAR(palm_bottom - X_WT.translation().z(), m.FingerLengthBelowPalm(), 1e-9);
+  }
+  EXPECT_THROW(GripperBoxesAt(m, X_WT, m.MaxOpening() + 0.01), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace dbp::sim
