@@ -98,12 +98,16 @@ if(DBP_BUILD_TESTS)
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
     "DBP_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
     "PYTHONDONTWRITEBYTECODE=1")
+  # Empty when the tool is not built: the tests comparing with it are then skipped.
+  set(_dbp_cli "")
+  set(_dbp_sim_cli "")
   if(TARGET dbp_cli)
-    list(APPEND _dbp_py_env "DBP_CLI=$<TARGET_FILE:dbp_cli>")
+    set(_dbp_cli "$<TARGET_FILE:dbp_cli>")
   endif()
   if(TARGET dbp_sim_cli)
-    list(APPEND _dbp_py_env "DBP_SIM_CLI=$<TARGET_FILE:dbp_sim_cli>")
+    set(_dbp_sim_cli "$<TARGET_FILE:dbp_sim_cli>")
   endif()
+  list(APPEND _dbp_py_env "DBP_CLI=${_dbp_cli}" "DBP_SIM_CLI=${_dbp_sim_cli}")
   if(DBP_SANITIZE)
     # The interpreter is not instrumented: the sanitizer runtimes must be loaded first. Python's
     # own allocations are not freed at exit, so leak checking stays off for these tests.

@@ -4,8 +4,10 @@ table-20 scene, then the same planner beside the built-in DBP in a short sweep.
     PYTHONPATH=build/python python3 examples/python/round_python_planner.py [OUT_DIR]
 
 The planner below is a stand-in for a learned one (a network would take the same depth image and
-intrinsics): it grasps the workspace pixel closest to the camera. The sweep writes the files
-`dbp-sim run` writes into OUT_DIR (default out/python-sweep)."""
+intrinsics): it grasps the workspace pixel closest to the camera, across the image's v axis. It is
+naive on purpose: on table-20, seeds 1-2, its descent hits an object in every attempt
+(collision_on_descent, 0 of 6) where DBP lifts 5 of 13, and the summary table shows that side by
+side. The sweep writes the files `dbp-sim run` writes into OUT_DIR (default out/python-sweep)."""
 import sys
 
 import numpy as np

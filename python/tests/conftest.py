@@ -18,9 +18,12 @@ ARC_ROI = (150, 80, 500, 470)
 
 
 def tool(name):
+    """A CLI's path from ctest's environment; empty when the build has no such tool."""
     path = os.environ.get(name)
-    if not path:
+    if path is None:
         pytest.fail(f"{name} is not set: run the tests through ctest (python/CMakeLists.txt)")
+    if not path:
+        pytest.skip(f"the build has no {name} (DBP_BUILD_TOOLS=OFF or DBP_BUILD_SIM=OFF)")
     return path
 
 

@@ -237,3 +237,15 @@ def test_config_forms_agree_with_the_cli(cli, tmp_path, arc):
     got = dbp.plan(arc["depth"], arc["intrinsics"], roi=ARC_ROI, background=arc["background"],
                    config=config, method="dbp", top=2)
     assert got.method == "dbp"
+
+
+def test_a_mask_of_the_roi_gives_the_roi_plan(arc):
+    u0, v0, u1, v1 = ARC_ROI
+    expected = dbp.plan(arc["depth"], arc["intrinsics"], roi=ARC_ROI,
+                        background=arc["background"], top=3).to_json()
+    inside = np.zeros(arc["depth"].shape, bool)
+    inside[v0:v1, u0:u1] = True
+    for mask in (inside, inside.astype(np.uint8) * 255, np.asfortranarray(inside)):
+        got = dbp.plan(arc["depth"], arc["intrinsics"], mask=mask, background=arc["background"],
+                       top=3).to_json()
+        assert without_timings(got) == without_timings(expected)

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 import dbp
-import dbp.sim
 from conftest import run_cli
 from planners import nearest_point_planner
 
-pytestmark = pytest.mark.skipif(not dbp.has_sim, reason="built without DBP_BUILD_SIM")
+if not dbp.has_sim:
+    pytest.skip("built without DBP_BUILD_SIM", allow_module_level=True)
+import dbp.sim  # noqa: E402
 
 TIMING_KEYS = {"render_ms", "plan_ms", "trial_ms", "settle_ms", "populate_ms"}
 
