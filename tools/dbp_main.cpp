@@ -52,6 +52,7 @@ struct PlanArgs {
   std::string roi;
   std::string mask;
   std::string background;
+  std::string avoid;
   std::string method;
   std::string config;
   std::string seed;
@@ -277,6 +278,8 @@ int RunPlan(const PlanArgs& args) {
     }
   }
 
+  if (!args.avoid.empty()) input.avoid = dbp::LoadAvoidPlaces(args.avoid);
+
   const dbp::PlanResult full = dbp::Plan(input, options);
   dbp::PlanResult top = full;
   if (top.grasps.size() > static_cast<std::size_t>(args.top)) top.grasps.resize(args.top);
@@ -343,6 +346,9 @@ int Main(int argc, char** argv) {
   plan->add_option("--mask", args.mask, "Workspace mask PNG (non-zero = inside), depth's size");
   plan->add_option("--background", args.background,
                    "Depth image of the empty bin (same format and scale), for the depth filter");
+  plan->add_option("--avoid", args.avoid,
+                   "Places to avoid, JSON {\"places\": [{\"p_C_m\": [x, y, z], \"radius_m\": r}]} "
+                   "(camera frame; dbp-sim's {avoid}): no grasp point within them");
   CLI::Option* method =
       plan->add_option("--method", args.method, "dbp, pca or random (overrides the config)");
   plan->add_option("--config", args.config, "YAML planner options (dbp config --print-defaults)");

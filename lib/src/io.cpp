@@ -688,6 +688,69 @@ Intrinsics LoadIntrinsics(const std::string& path) {
   return intrinsics;
 }
 
+std::vector<AvoidPlace> LoadAvoidPlaces(const std::string& path) {
+  const std::string text = ReadFileBytes(path, std::size_t{1} << 24);
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(text, [&](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+      if (depth > kMaxJsonDepth) {
+        Fail(path, "JSON nests deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      }
+      return true;
+    });
+  } catch (const nlohmann::json::exception& e) {
+    Fail(path, std::string("invalid JSON: ") + e.what());
+  }
+  if (!doc.is_object()) {
+    Fail(path, std::string("expected a JSON object {\"frame\", \"places\"}, got ") + doc.type_name());
+  }
+  if (doc.contains("frame") && doc["frame"] != "camera") {
+    Fail(path, "frame: expected \"camera\", got " + doc["frame"].dump().substr(0, 40));
+  }
+  const auto it = doc.find("places");
+  if (it == doc.end()) Fail(path, "missing key 'places'");
+  if (!it->is_array()) Fail(path, "places: expected an array, got " + std::string(it->type_name()));
+  std::vector<AvoidPlace> out;
+  for (std::size_t i = 0; i < it->size(); ++i) {
+    const nlohmann::json& p = (*it)[i];
+    const std::string field = "places[" + std::to_string(i) + "]";
+    if (!p.is_object()) Fail(path, field + ": expected an object {p_C_m, radius_m}");
+    const auto pc = p.find("p_C_m");
+    if (pc == p.end() || !pc->is_array() || pc->size() != 3 ||
+        !std::all_of(pc->begin(), pc->end(), [](const nlohmann::json& v) { return v.is_number(); })) {
+      Fail(path, field + ".p_C_m: expected 3 numbers [x, y, z] in metres");
+    }
+    const auto r = p.find("radius_m");
+    if (r == p.end() || !r->is_number()) Fail(path, field + ".radius_m: expected a number");
+    AvoidPlace a;
+    a.p_C = Eigen::Vector3d((*pc)[0].get<double>(), (*pc)[1].get<double>(), (*pc)[2].get<double>());
+    a.radius_m = r->get<double>();
+    out.push_back(a);
+  }
+  try {
+    ValidateAvoidPlaces(out);
+  } catch (const std::invalid_argument& e) {
+    std::string what = e.what();
+    if (what.compare(0, 6, "avoid[") == 0) what = "places" + what.substr(5);
+    Fail(path, what);
+  }
+  return out;
+}
+
+void SaveAvoidPlaces(const std::string& path, const std::vector<AvoidPlace>& places) {
+  ValidateAvoidPlaces(places);
+  nlohmann::ordered_json doc;
+  doc["frame"] = "camera";
+  doc["places"] = nlohmann::ordered_json::array();
+  for (const AvoidPlace& a : places) {
+    nlohmann::ordered_json p;
+    p["p_C_m"] = {a.p_C.x(), a.p_C.y(), a.p_C.z()};
+    p["radius_m"] = a.radius_m;
+    doc["places"].push_back(p);
+  }
+  WriteFileBytes(path, doc.dump(2) + "\n");
+}
+
 void SaveIntrinsicsJson(const std::string& path, const Intrinsics& intrinsics) {
   intrinsics.Validate();
   nlohmann::ordered_json doc;

@@ -94,6 +94,11 @@ Method ParseMethod(const std::string& text, const std::string& field) {
   if (text == "dbp") return Method::kDbp;
   if (text == "pca") return Method::kPca;
   if (text == "random") return Method::kRandom;
+  if (text == "oracle") {
+    throw std::invalid_argument(field + ": 'oracle' reads the simulated world's ground truth and "
+                                "runs only in dbp-sim (run or trial --method oracle); a depth "
+                                "image alone has no world");
+  }
   throw std::invalid_argument(field + " must be one of dbp, pca, random, got '" + text + "'");
 }
 

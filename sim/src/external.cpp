@@ -283,6 +283,7 @@ ExternalPlanResult RunExternalPlanner(const std::string& command, const External
     if (Uses(command, "config")) {
       WriteFileBytes(file("config", "config.yaml"), input.config_yaml);
     }
+    if (Uses(command, "avoid")) SaveAvoidPlaces(file("avoid", "avoid.json"), input.avoid);
   } catch (const IoError& e) {
     throw std::runtime_error(std::string("external planner input: ") + e.what());
   }
@@ -375,6 +376,7 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
   const std::string config_yaml = Uses(command, "config") ? ToYaml(options.planner) : "";
 
   int failures_in_a_row = 0;
+  std::vector<AvoidPlace> avoid;  // failure memory since the last success (round.h)
   for (int index = 0;; ++index) {
     const std::vector<int> present = world.PresentIds();
     if (present.empty()) {
@@ -405,6 +407,7 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
     input.background_m = background_m;
     input.config_yaml = config_yaml;
     input.seed = AttemptSeed(seed, index, 2);
+    input.avoid = avoid;
     ExternalPlanResult call = RunExternalPlanner(command, input, external);
     attempt.plan_ms = call.wall_ms;
 
@@ -455,8 +458,10 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
       }
       ++result.successes;
       failures_in_a_row = 0;
+      avoid.clear();
     } else {
       ++failures_in_a_row;
+      if (options.failure_memory) avoid.push_back({attempt.grasp.p_CG, options.avoid_radius_m});
     }
     t0 = Clock::now();
     const SettleReport settle = world.Settle();

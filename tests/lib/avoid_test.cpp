@@ -1,11 +1,14 @@
 // Failure memory in the library: PlanInput::avoid. Every built-in planner skips the grasps whose
 // point lies in a place to avoid and proposes its next best; when all are avoided it says so.
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "dbp/io.h"
 #include "dbp/planner.h"
 #include "fixture.h"
 
@@ -119,6 +122,66 @@ TEST(AvoidPlace, BadPlacesAreRefusedByName) {
   EXPECT_NE(message({Eigen::Vector3d(0.0, 0.0, 0.5), nan}).find("avoid[1].radius_m"),
             std::string::npos);
   EXPECT_NE(message({Eigen::Vector3d(0.0, 0.0, 0.5), 2.0}).find("got 2"), std::string::npos);
+}
+
+// The {avoid} file of external planners: written and read back exactly; bad files named.
+class AvoidFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("dbp_avoid_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string Write(const std::string& text) {
+    const std::string path = (dir_ / "avoid.json").string();
+    std::ofstream(path) << text;
+    return path;
+  }
+  std::string Error(const std::string& text) {
+    try {
+      LoadAvoidPlaces(Write(text));
+    } catch (const IoError& e) {
+      return e.what();
+    }
+    return "no error";
+  }
+  std::filesystem::path dir_;
+};
+
+TEST_F(AvoidFile, RoundTripsExactly) {
+  const std::vector<AvoidPlace> places = {{Eigen::Vector3d(0.1 / 3, -0.2, 0.7680000495910645), 0.02},
+                                          {Eigen::Vector3d(-1e-3, 0.0, 0.5), 0.5}};
+  const std::string path = (dir_ / "out.json").string();
+  SaveAvoidPlaces(path, places);
+  const std::vector<AvoidPlace> back = LoadAvoidPlaces(path);
+  ASSERT_EQ(back.size(), places.size());
+  for (std::size_t i = 0; i < places.size(); ++i) {
+    EXPECT_EQ(back[i].p_C, places[i].p_C);
+    EXPECT_EQ(back[i].radius_m, places[i].radius_m);
+  }
+  SaveAvoidPlaces(path, {});
+  EXPECT_TRUE(LoadAvoidPlaces(path).empty());
+}
+
+TEST_F(AvoidFile, BadFilesAreRefusedNamingTheFileAndField) {
+  const std::string path = (dir_ / "avoid.json").string();
+  const std::string bad_json = Error("{\"places\": [");
+  EXPECT_NE(bad_json.find(path), std::string::npos) << bad_json;
+  EXPECT_NE(bad_json.find("invalid JSON"), std::string::npos) << bad_json;
+  EXPECT_NE(Error("[]").find("expected a JSON object"), std::string::npos);
+  EXPECT_NE(Error("{}").find("missing key 'places'"), std::string::npos);
+  EXPECT_NE(Error("{\"frame\": \"world\", \"places\": []}").find("frame"), std::string::npos);
+  EXPECT_NE(Error("{\"places\": [{\"p_C_m\": [0, 0], \"radius_m\": 0.02}]}")
+                .find("places[0].p_C_m"),
+            std::string::npos);
+  EXPECT_NE(Error("{\"places\": [{\"p_C_m\": [0, 0, 1]}]}").find("places[0].radius_m"),
+            std::string::npos);
+  const std::string zero = Error(
+      "{\"places\": [{\"p_C_m\": [0, 0, 1], \"radius_m\": 0.1}, {\"p_C_m\": [0, 0, 1], "
+      "\"radius_m\": 0}]}");
+  EXPECT_NE(zero.find("places[1].radius_m"), std::string::npos) << zero;
+  EXPECT_NE(Error("").find(path), std::string::npos);
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "dbp/planner.h"
 #include "dbp/types.h"
 
 namespace dbp {
@@ -64,6 +65,15 @@ cv::Mat LoadMask(const std::string& path);
 /// and a bottom row 0 0 1 (each within 1e-6); JSON keys other than these six are errors. Width and
 /// height are 0 (not given) for a text K. Throws IoError naming the file and the field.
 Intrinsics LoadIntrinsics(const std::string& path);
+/// Reads places to avoid (failure memory, PlanInput::avoid), as `dbp-sim` writes them for an
+/// external planner's {avoid}: {"frame": "camera", "places": [{"p_C_m": [x, y, z],
+/// "radius_m": r}, ...]} (camera frame, metres; "frame" is optional but must be "camera" when
+/// given). Throws IoError naming the file and the field ("places[2].radius_m") and the bad value.
+std::vector<AvoidPlace> LoadAvoidPlaces(const std::string& path);
+/// Writes `places` in the form LoadAvoidPlaces reads (numbers in full precision). Throws
+/// std::invalid_argument for invalid places, IoError if unwritable.
+void SaveAvoidPlaces(const std::string& path, const std::vector<AvoidPlace>& places);
+
 /// Writes {"fx", "fy", "cx", "cy", "width", "height"} as JSON that LoadIntrinsics reads back to
 /// the same values. Throws std::invalid_argument for invalid intrinsics, IoError if unwritable.
 void SaveIntrinsicsJson(const std::string& path, const Intrinsics& intrinsics);

@@ -14,6 +14,10 @@
 //   {background_npy}  the same as NPY float32 in metres
 //   {config}          the sweep's planner options as YAML (dbp::ToYaml), for `dbp plan --config`
 //   {seed}            the attempt's planner seed (a decimal integer, not a path)
+//   {avoid}           the places to avoid (failure memory, RoundOptions::failure_memory) as JSON
+//                     {"frame": "camera", "places": [{"p_C_m": [x, y, z], "radius_m": r}]}
+//                     (dbp/io.h LoadAvoidPlaces; `dbp plan --avoid FILE` reads it); an empty
+//                     list when there are none
 //   {out}             where the planner must write its JSON answer
 //
 // Only the files whose placeholders appear in COMMAND are written. COMMAND must contain {out} and
@@ -87,6 +91,7 @@ struct ExternalPlanInput {
   cv::Mat background_m;     ///< CV_32FC1 [m] or empty (no {background} then)
   std::string config_yaml;  ///< the text {config} points to (may be empty)
   uint64_t seed = 0;        ///< {seed}
+  std::vector<AvoidPlace> avoid;  ///< {avoid}
 };
 
 /// What one call gave.
