@@ -9,6 +9,8 @@ add_library(dbp
   src/refine.cpp
   src/baselines.cpp
   src/planner.cpp
+  src/footprint.cpp
+  src/dbp_plus.cpp
   src/io.cpp
   src/config.cpp
   src/json.cpp

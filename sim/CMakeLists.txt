@@ -16,6 +16,7 @@ add_library(dbpsim
   src/trial.cpp
   src/oracle.cpp
   src/round.cpp
+  src/planner_gripper.cpp
   src/external.cpp
   src/experiment.cpp
   src/plots.cpp

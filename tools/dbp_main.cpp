@@ -1,7 +1,7 @@
 // The `dbp` command: plans grasps on a depth image from files and prints or writes the result.
 //
 //   dbp plan --depth FILE --intrinsics FILE [--depth-scale S] [--roi u0,v0,u1,v1] [--mask FILE]
-//            [--background FILE] [--method dbp|pca|random] [--config FILE.yaml] [--seed N]
+//            [--background FILE] [--method dbp|dbp+|pca|random] [--config FILE.yaml] [--seed N]
 //            [--top N] [--json FILE|-] [--overlay FILE.png] [--debug-dir DIR]
 //   dbp config --print-defaults | --config FILE.yaml
 //   dbp --version
@@ -162,7 +162,7 @@ void WriteDebugDir(const std::string& dir, const cv::Mat& depth_m, const dbp::Pl
   if (!result.diagnostics.ddi_m.empty()) {
     dbp::SaveNpy((d / "ddi.npy").string(), result.diagnostics.ddi_m);
   }
-  if (method == dbp::Method::kDbp) {
+  if (method == dbp::Method::kDbp || method == dbp::Method::kDbpPlus) {
     dbp::WriteFileBytes((d / "candidates.csv").string(), CandidatesCsv(result));
   }
   dbp::SaveNpy((d / "depth.npy").string(), depth_m);
@@ -203,7 +203,7 @@ void PrintTable(std::ostream& out, const dbp::PlanResult& result, std::size_t to
       out << Pad(std::to_string(i), 4) << Pad(Fixed(g.center_px.x, 1), 8)
           << Pad(Fixed(g.center_px.y, 1), 8) << Pad(Fixed(g.angle_deg, 1), 11)
           << Pad(Fixed(g.width_m * 1000.0, 1), 10) << Pad(Fixed(g.reach_depth_m, 3), 9);
-      if (method == dbp::Method::kDbp) {
+      if (method == dbp::Method::kDbp || method == dbp::Method::kDbpPlus) {
         out << Pad(Significant(t.e), 11) << Pad(Fixed(t.d_p, 4), 9) << Pad(Fixed(t.d_h, 4), 9)
             << Pad(Fixed(t.w_c, 4), 9) << Pad(Fixed(t.x_d, 1), 9) << '\n';
       } else {
@@ -214,8 +214,8 @@ void PrintTable(std::ostream& out, const dbp::PlanResult& result, std::size_t to
     out << "no grasp: " << result.message << '\n';
   }
   // Pipeline order first, then anything else, "total" last.
-  static const char* const kOrder[] = {"filter", "dbscan",   "regions", "candidates",
-                                       "ddi",    "evaluate", "angles",  "refine"};
+  static const char* const kOrder[] = {"filter", "dbscan",   "regions",   "candidates", "ddi",
+                                       "evaluate", "footprint", "angles", "refine"};
   std::vector<std::string> stages(std::begin(kOrder), std::end(kOrder));
   for (const auto& entry : result.timing_ms) {
     if (entry.first != "total" &&
@@ -350,7 +350,9 @@ int Main(int argc, char** argv) {
                    "Places to avoid, JSON {\"places\": [{\"p_C_m\": [x, y, z], \"radius_m\": r}]} "
                    "(camera frame; dbp-sim's {avoid}): no grasp point within them");
   CLI::Option* method =
-      plan->add_option("--method", args.method, "dbp, pca or random (overrides the config)");
+      plan->add_option("--method", args.method,
+                       "dbp, dbp+ (DBP with a gripper footprint check), pca or random "
+                       "(overrides the config)");
   plan->add_option("--config", args.config, "YAML planner options (dbp config --print-defaults)");
   CLI::Option* seed =
       plan->add_option("--seed", args.seed, "Seed of the random baseline (overrides the config)");

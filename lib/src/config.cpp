@@ -111,13 +111,13 @@ class ConfigReader {
   void Read(const YAML::Node& root, PlannerOptions& o) const {
     ForEach(root, "",
             {"method", "seed", "grasps_per_cluster", "filter", "dbscan", "regions", "candidates",
-             "ddi", "evaluator", "modifier", "reach"},
+             "ddi", "evaluator", "modifier", "reach", "footprint", "dbp_plus"},
             [&](const std::string& name, const YAML::Node& v, const std::string& path) {
               if (name == "method") {
                 try {
                   o.method = ParseMethod(String(v, path), path);
                 } catch (const std::invalid_argument&) {
-                  Fail(v, path, std::string("expected dbp, pca or random, got ") + Describe(v));
+                  Fail(v, path, std::string("expected dbp, dbp+, pca or random, got ") + Describe(v));
                 }
               } else if (name == "seed") {
                 o.seed = Unsigned(v, path);
@@ -146,6 +146,10 @@ class ConfigReader {
                 ReadEvaluator(v, path, o.evaluator);
               } else if (name == "modifier") {
                 ReadModifier(v, path, o.modifier);
+              } else if (name == "footprint") {
+                ReadFootprint(v, path, o.footprint);
+              } else if (name == "dbp_plus") {
+                ReadDbpPlus(v, path, o.plus);
               } else if (name == "reach") {
                 ForEach(v, path, {"k", "min_grip_depth_m", "max_grip_depth_m"},
                         [&](const std::string& key, const YAML::Node& x, const std::string& p) {
@@ -162,6 +166,51 @@ class ConfigReader {
   }
 
  private:
+  void ReadFootprint(const YAML::Node& node, const std::string& prefix, FootprintOptions& o) const {
+    ForEach(node, prefix,
+            {"stroke_m", "finger_width_m", "finger_thickness_m", "finger_length_m",
+             "palm_length_m", "palm_width_m", "finger_clearance_m", "palm_clearance_m",
+             "rim_depth_m"},
+            [&](const std::string& name, const YAML::Node& v, const std::string& path) {
+              const double x = Number(v, path);
+              if (name == "stroke_m") o.stroke_m = x;
+              if (name == "finger_width_m") o.finger_width_m = x;
+              if (name == "finger_thickness_m") o.finger_thickness_m = x;
+              if (name == "finger_length_m") o.finger_length_m = x;
+              if (name == "palm_length_m") o.palm_length_m = x;
+              if (name == "palm_width_m") o.palm_width_m = x;
+              if (name == "finger_clearance_m") o.finger_clearance_m = x;
+              if (name == "palm_clearance_m") o.palm_clearance_m = x;
+              if (name == "rim_depth_m") o.rim_depth_m = x;
+            });
+  }
+  void ReadDbpPlus(const YAML::Node& node, const std::string& prefix, DbpPlusOptions& o) const {
+    ForEach(node, prefix,
+            {"top_radius_m", "max_tops", "max_scene_tops", "offset_m", "edge_drop_m", "min_extent_m", "min_grip_m",
+             "max_clusters",
+             "max_evaluated", "grip_weight", "cost_weight_m", "cost_cap"},
+            [&](const std::string& name, const YAML::Node& v, const std::string& path) {
+              if (name == "max_tops") {
+                o.max_tops = Integer(v, path);
+              } else if (name == "max_scene_tops") {
+                o.max_scene_tops = Integer(v, path);
+              } else if (name == "max_clusters") {
+                o.max_clusters = Integer(v, path);
+              } else if (name == "max_evaluated") {
+                o.max_evaluated = Integer(v, path);
+              } else {
+                const double x = Number(v, path);
+                if (name == "top_radius_m") o.top_radius_m = x;
+                if (name == "offset_m") o.offset_m = x;
+                if (name == "edge_drop_m") o.edge_drop_m = x;
+                if (name == "min_extent_m") o.min_extent_m = x;
+                if (name == "min_grip_m") o.min_grip_m = x;
+                if (name == "grip_weight") o.grip_weight = x;
+                if (name == "cost_weight_m") o.cost_weight_m = x;
+                if (name == "cost_cap") o.cost_cap = x;
+              }
+            });
+  }
   void ReadFilter(const YAML::Node& node, const std::string& prefix, DepthFilterOptions& o) const {
     ForEach(node, prefix, {"keep_fraction", "background_tolerance_m"},
             [&](const std::string& name, const YAML::Node& v, const std::string& path) {
@@ -266,7 +315,7 @@ PlannerOptions LoadPlannerConfig(const std::string& path, const PlannerOptions& 
 std::string ToYaml(const PlannerOptions& o) {
   std::ostringstream os;
   os << "# DBP planner options. Units are in the key names (_m metres, _px pixels).\n"
-     << "method: " << ToString(o.method) << "  # dbp | pca | random\n"
+     << "method: " << ToString(o.method) << "  # dbp | dbp+ | pca | random\n"
      << "seed: " << o.seed << "  # seed of the random baseline\n"
      << "grasps_per_cluster: " << o.grasps_per_cluster << "  # >= 1\n"
      << "filter:\n"
@@ -306,7 +355,43 @@ std::string ToYaml(const PlannerOptions& o) {
      << "  min_grip_depth_m: " << YamlNumber(o.reach.min_grip_depth_m)
      << "  # fingers at least this far below the top, [0, 1]; 0 = eq. 6 alone\n"
      << "  max_grip_depth_m: " << YamlNumber(o.reach.max_grip_depth_m)
-     << "  # fingers at most this far below the top, 0 (off) or [min_grip_depth_m, 1]\n";
+     << "  # fingers at most this far below the top, 0 (off) or [min_grip_depth_m, 1]\n"
+     << "footprint:  # dbp+ only: the gripper (defaults: the 2F-85 of robots/)\n"
+     << "  stroke_m: " << YamlNumber(o.footprint.stroke_m) << "  # largest opening, (0, 1]\n"
+     << "  finger_width_m: " << YamlNumber(o.footprint.finger_width_m)
+     << "  # pad width across the closing axis\n"
+     << "  finger_thickness_m: " << YamlNumber(o.footprint.finger_thickness_m)
+     << "  # along the closing axis, (0, stroke_m)\n"
+     << "  finger_length_m: " << YamlNumber(o.footprint.finger_length_m)
+     << "  # below the palm\n"
+     << "  palm_length_m: " << YamlNumber(o.footprint.palm_length_m)
+     << "  # along the closing axis, >= stroke_m + 2 finger_thickness_m\n"
+     << "  palm_width_m: " << YamlNumber(o.footprint.palm_width_m)
+     << "  # across the closing axis, >= finger_width_m\n"
+     << "  finger_clearance_m: " << YamlNumber(o.footprint.finger_clearance_m)
+     << "  # surfaces under a finger this far below the tips, [0, 0.1]\n"
+     << "  palm_clearance_m: " << YamlNumber(o.footprint.palm_clearance_m)
+     << "  # surfaces under the palm this far below it, [0, 0.1]\n"
+     << "  rim_depth_m: " << YamlNumber(o.footprint.rim_depth_m)
+     << "  # depth given to pixels without a reading or outside the workspace, 0 = estimate\n"
+     << "dbp_plus:  # dbp+ only: candidates, reach and ranking\n"
+     << "  top_radius_m: " << YamlNumber(o.plus.top_radius_m) << "  # one top per disc, (0, 1]\n"
+     << "  max_tops: " << o.plus.max_tops << "  # tops per cluster besides the centroid, 0..64\n"
+     << "  max_scene_tops: " << o.plus.max_scene_tops
+     << "  # tops outside every cluster, 0..256\n"
+     << "  offset_m: " << YamlNumber(o.plus.offset_m)
+     << "  # centre offsets across the closing line, 0 (off) or (0, 0.1]\n"
+     << "  edge_drop_m: " << YamlNumber(o.plus.edge_drop_m)
+     << "  # an object's edge: this far below its top, (0, 1]\n"
+     << "  min_extent_m: " << YamlNumber(o.plus.min_extent_m)
+     << "  # narrowest object grasped, [0, 1]\n"
+     << "  min_grip_m: " << YamlNumber(o.plus.min_grip_m)
+     << "  # tips at least this far below the top, (0, 1]\n"
+     << "  max_clusters: " << o.plus.max_clusters << "  # clusters with a clear grasp, >= 1\n"
+     << "  max_evaluated: " << o.plus.max_evaluated << "  # costs computed per cluster, >= 1\n"
+     << "  grip_weight: " << YamlNumber(o.plus.grip_weight) << "  # [0, 10]\n"
+     << "  cost_weight_m: " << YamlNumber(o.plus.cost_weight_m) << "  # [0, 1]\n"
+     << "  cost_cap: " << YamlNumber(o.plus.cost_cap) << "  # (0, 1e6]\n";
   return os.str();
 }
 

@@ -12,6 +12,7 @@
 #include "dbp/baselines.h"
 #include "dbp/check.h"
 #include "candidates_internal.h"
+#include "dbp_plus_internal.h"
 
 namespace dbp {
 namespace {
@@ -20,18 +21,6 @@ using Clock = std::chrono::steady_clock;
 
 double MsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-// Grasp frame G in C: x_G along the closing direction in the image plane, z_G = +z_C (approach).
-Eigen::Matrix3d GraspRotation(double angle_deg) {
-  const double a = angle_deg * M_PI / 180.0;
-  const Eigen::Vector3d x(std::cos(a), std::sin(a), 0.0);
-  const Eigen::Vector3d z(0.0, 0.0, 1.0);
-  Eigen::Matrix3d r;
-  r.col(0) = x;
-  r.col(1) = z.cross(x);
-  r.col(2) = z;
-  return r;
 }
 
 PlanResult NoGrasp(PlanResult result, const std::string& why) {
@@ -81,11 +70,27 @@ cv::Mat WithoutFarReadings(const cv::Mat& depth_m) {
 
 }  // namespace
 
+namespace internal {
+
+Eigen::Matrix3d GraspRotation(double angle_deg) {
+  const double a = angle_deg * M_PI / 180.0;
+  const Eigen::Vector3d x(std::cos(a), std::sin(a), 0.0);
+  const Eigen::Vector3d z(0.0, 0.0, 1.0);
+  Eigen::Matrix3d r;
+  r.col(0) = x;
+  r.col(1) = z.cross(x);
+  r.col(2) = z;
+  return r;
+}
+
+}  // namespace internal
+
 const char* ToString(Method method) {
   switch (method) {
     case Method::kDbp: return "dbp";
     case Method::kPca: return "pca";
     case Method::kRandom: return "random";
+    case Method::kDbpPlus: return "dbp+";
   }
   return "unknown";
 }
@@ -94,12 +99,13 @@ Method ParseMethod(const std::string& text, const std::string& field) {
   if (text == "dbp") return Method::kDbp;
   if (text == "pca") return Method::kPca;
   if (text == "random") return Method::kRandom;
+  if (text == "dbp+") return Method::kDbpPlus;
   if (text == "oracle") {
     throw std::invalid_argument(field + ": 'oracle' reads the simulated world's ground truth and "
                                 "runs only in dbp-sim (run or trial --method oracle); a depth "
                                 "image alone has no world");
   }
-  throw std::invalid_argument(field + " must be one of dbp, pca, random, got '" + text + "'");
+  throw std::invalid_argument(field + " must be one of dbp, dbp+, pca, random, got '" + text + "'");
 }
 
 const char* ToString(PlanStatus status) {
@@ -123,6 +129,8 @@ void PlannerOptions::Validate() const {
   evaluator.Validate();
   modifier.Validate();
   reach.Validate();
+  footprint.Validate();
+  plus.Validate();
 }
 
 bool InAvoidPlace(const std::vector<AvoidPlace>& avoid, const Eigen::Vector3d& p_CG) {
@@ -260,6 +268,12 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
     return NoGrasp(std::move(result), os.str());
   }
 
+  if (options.method == Method::kDbpPlus) {
+    internal::PlanDbpPlus(depth_m, input, options, reachable, result);
+    result.timing_ms["total"] = MsSince(t_total);
+    return result;
+  }
+
   if (options.method == Method::kDbp) {
     t = Clock::now();
     std::vector<Candidate> candidates = GenerateCandidates(diag.regions, options.candidates);
@@ -366,7 +380,7 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
     g.width_m = m.width_m;
     g.reach_depth_m = ReachDepth(region, options.reach);
     g.p_CG = BackProject(input.intrinsics, g.center_px, g.reach_depth_m);
-    g.R_CG = GraspRotation(c.angle_deg);
+    g.R_CG = internal::GraspRotation(c.angle_deg);
     g.score = c.score;
     g.terms = c.terms;
     DBP_CHECK(g.p_CG.allFinite() && std::isfinite(g.width_m));

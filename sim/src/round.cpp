@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dbp/sim/planner_gripper.h"
+
 namespace dbp::sim {
 namespace {
 
@@ -139,6 +141,10 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
     input.background_m = background_m;
     input.avoid = avoid;
     PlannerOptions planner = options.planner;
+    if (planner.method == Method::kDbpPlus) {  // DBP+ checks the URDF gripper against the depth
+      planner.footprint =
+          WorldFootprint(gripper, planner.footprint, world.ContainerInterior(), frame.X_WC);
+    }
     planner.seed = AttemptSeed(seed, index, 2);
     t0 = Clock::now();
     const PlanResult plan =

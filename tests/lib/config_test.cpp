@@ -150,7 +150,7 @@ TEST(ConfigTest, WrongTypesNameTheKeyAndTheValue) {
   ExpectConfigError("reach: {k: true}\n", {"reach.k: expected a number, got 'true'"});
   ExpectConfigError("filter: 0.1\n", {"filter: expected a map", "'0.1'"});
   ExpectConfigError("evaluator: {gmm: 3}\n", {"evaluator.gmm: expected a map"});
-  ExpectConfigError("method: foo\n", {"method", "dbp, pca or random", "'foo'"});
+  ExpectConfigError("method: foo\n", {"method", "dbp, dbp+, pca or random", "'foo'"});
   ExpectConfigError("evaluator: {gmm_mode: points3d}\n",
                     {"evaluator.gmm_mode", "points2d or weighted1d", "'points3d'"});
   ExpectConfigError("- 1\n- 2\n", {"(top level): expected a map", "a list"});

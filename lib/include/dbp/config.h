@@ -1,6 +1,6 @@
 // Planner options from YAML. Keys mirror the options structs (docs/algorithm.md lists them):
 //
-//   method: dbp            # dbp | pca | random
+//   method: dbp            # dbp | dbp+ | pca | random
 //   seed: 0
 //   grasps_per_cluster: 1
 //   filter:    {keep_fraction: 0.1, background_tolerance_m: 0.01}
@@ -13,6 +13,12 @@
 //               gmm: {max_iterations: 100, tolerance: 1e-3, variance_floor: 1e-3}}
 //   modifier:  {margin_m: 0.01, max_opening_m: 0.085, fixed_width_m: 0}
 //   reach:     {k: 0.5, min_grip_depth_m: 0, max_grip_depth_m: 0}
+//   footprint: {stroke_m: 0.085, finger_width_m: 0.022, finger_thickness_m: 0.01,   # dbp+ only
+//               finger_length_m: 0.06, palm_length_m: 0.115, palm_width_m: 0.07,
+//               finger_clearance_m: 0.005, palm_clearance_m: 0.005, rim_depth_m: 0}
+//   dbp_plus:  {top_radius_m: 0.02, max_tops: 4, offset_m: 0.01, edge_drop_m: 0.015,  # dbp+ only
+//               min_grip_m: 0.015, max_clusters: 6, max_evaluated: 8, grip_weight: 0.5,
+//               cost_weight_m: 0.01, cost_cap: 10}
 //
 // Missing keys keep their defaults; unknown keys, wrong types and out-of-range values are errors
 // that name the key path (e.g. "dbscan.eps_px") and the value.

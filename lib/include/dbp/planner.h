@@ -17,17 +17,21 @@
 
 #include "dbp/candidates.h"
 #include "dbp/ddi.h"
+#include "dbp/dbp_plus.h"
 #include "dbp/dbscan.h"
 #include "dbp/evaluate.h"
 #include "dbp/filter.h"
+#include "dbp/footprint.h"
 #include "dbp/refine.h"
 #include "dbp/types.h"
 
 namespace dbp {
 
-enum class Method { kDbp, kPca, kRandom };
+/// kDbpPlus is DBP+ (dbp_plus.h), a planner of its own beside the paper's DBP.
+enum class Method { kDbp, kPca, kRandom, kDbpPlus };
+/// "dbp", "pca", "random" or "dbp+".
 const char* ToString(Method method);
-/// Parses "dbp", "pca" or "random"; throws std::invalid_argument naming `field` otherwise.
+/// Parses "dbp", "dbp+", "pca" or "random"; throws std::invalid_argument naming `field` otherwise.
 Method ParseMethod(const std::string& text, const std::string& field = "method");
 
 struct PlannerOptions {
@@ -44,6 +48,9 @@ struct PlannerOptions {
   EvaluatorOptions evaluator;
   ModifierOptions modifier;
   ReachOptions reach;
+  /// DBP+ only: the gripper its footprint check uses, and its candidates and ranking.
+  FootprintOptions footprint;
+  DbpPlusOptions plus;
 
   /// Validates every stage's options; throws std::invalid_argument naming the field (with its
   /// stage prefix, e.g. "dbscan.eps_px") and the value.

@@ -1,0 +1,90 @@
+// DBP+ (Method::kDbpPlus): DBP with a gripper that knows where its fingers and palm go. Not in
+// the paper; docs/algorithm.md ("DBP+") describes it and every option.
+//
+//   DBP's filter, DBSCAN [top band] and regions ─► candidates: centroid and tops of each cluster
+//   x n angles x offsets across the closing line ─► the object along each closing line (its edges,
+//   the opening) ─► footprint check of both fingers and the palm (footprint.h) and the reach ─►
+//   DBP's cost e on the survivors ─► ranking by height, free depth and e ─► grasps
+//
+// Planner.h's Plan() runs it for Method::kDbpPlus.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "dbp/candidates.h"
+#include "dbp/filter.h"
+
+namespace dbp {
+
+/// Options of DBP+'s candidates, reach and ranking (config key "dbp_plus"). The gripper itself is
+/// FootprintOptions (key "footprint").
+struct DbpPlusOptions {
+  /// Tops inside a cluster: local height maxima (smallest depth) of the cluster's pixels, one per
+  /// disc of this radius [m] at the cluster's median depth, in (0, 1]. Default 0.02 m: half the
+  /// smallest objects of the scenarios (40 mm bottles), so two touching bottles give two tops.
+  double top_radius_m = 0.02;
+  /// Tops per cluster used as candidate centres besides the centroid, highest first, 0..64.
+  /// Default 4: our choice (more cost time and, in the sweeps, gained nothing measurable).
+  int max_tops = 4;
+  /// Tops of the whole workspace (local height maxima of the readings, one per disc of
+  /// top_radius_m) that lie outside every cluster, used as candidate centres of their own, highest
+  /// first, 0..256. The depth filter keeps only the closest p % of the image, and in a pile its
+  /// few clusters are often all blocked for the palm; objects a little lower can still be
+  /// grasped. Default 16: our choice.
+  int max_scene_tops = 16;
+  /// Centre offsets across the closing line, each side [m]: 0 (off) or in (0, 0.1]. Along the line
+  /// the centre moves to the middle of the object anyway. Default 0.01 m: a quarter of a 40 mm
+  /// bottle, half a finger pad.
+  double offset_m = 0.01;
+  /// The object's edge along a closing line is where the surface lies twice this much below its
+  /// top, or, when that gives no edge within the stroke (a low object on a floor), this much [m],
+  /// in (0, 1]. Default 0.015 m: our choice; 30 mm reaches past the widest part of a 40 mm
+  /// cylinder or a 60 mm ball, whose bulge the fingers must straddle, 15 mm is above the floor
+  /// around a 28 mm box.
+  double edge_drop_m = 0.015;
+  /// Narrowest object along a closing line that is grasped [m], in [0, 1]. Default 0.008 m: our
+  /// choice; narrower runs are flying pixels at depth edges of a real sensor, and the thinnest
+  /// catalogue object (the screwdriver's shaft) is wider.
+  double min_extent_m = 0.008;
+  /// The finger tips must reach at least this far below the object's top [m], in (0, 1]. Default
+  /// 0.015 m: our choice; a pad that holds less of the object lets it slip.
+  double min_grip_m = 0.015;
+  /// Groups examined (a cluster with its centroid and tops, or a scene top), closest to the camera
+  /// first, until this many have a clear grasp, >= 1. Default 6: our choice, for speed (the
+  /// ranking prefers high objects anyway).
+  int max_clusters = 6;
+  /// Clear candidates per cluster whose cost e is computed (the best by height and free depth),
+  /// >= 1. Default 8: our choice, for speed.
+  int max_evaluated = 8;
+  /// Ranking, lower first: score = top depth - grip_weight * free depth + cost_weight_m * min(e,
+  /// cost_cap) [m]. grip_weight in [0, 10]: default 0.5 (10 mm more free depth for the fingers is
+  /// worth an object 5 mm lower). cost_weight_m in [0, 1]: default 0.01 m (one unit of DBP's e
+  /// counts like 10 mm of height). cost_cap in (0, 1e6]: default 10 (e = inf stays finite).
+  double grip_weight = 0.5;
+  double cost_weight_m = 0.01;
+  double cost_cap = 10.0;
+
+  /// Throws std::invalid_argument naming the field ("dbp_plus.top_radius_m", ...) and its value.
+  void Validate() const;
+};
+
+/// The tops of one cluster: the pixels of `region` (members of `pixels`) that are the closest to
+/// the camera within `radius_px` of themselves (ties: the earlier pixel in raster order), read on
+/// a grid of 4 x 4 px cells (each cell's closest member stands for it), closest first, at most
+/// `max_tops`. Throws std::invalid_argument for radius_px not finite and > 0, max_tops < 0, or
+/// a member index outside `pixels`.
+std::vector<cv::Point> FindTops(const PixelSet& pixels, const Region& region, double radius_px,
+                                int max_tops);
+
+struct ObstacleMap;
+
+/// The tops of the whole workspace: on a grid of 4 x 4 px cells, each cell's closest pixel that is
+/// a reading inside the workspace (ObstacleMap::known) stands for it, and a cell is a top when no
+/// other cell's pixel within top_radius_m (converted at the cell's depth with fx) is closer (ties:
+/// the earlier cell in raster order). Closest first, at most `max_tops`. Throws
+/// std::invalid_argument for top_radius_m not finite and > 0 or max_tops < 0.
+std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m, int max_tops);
+
+}  // namespace dbp

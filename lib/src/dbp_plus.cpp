@@ -1,0 +1,537 @@
+#include "dbp/dbp_plus.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+
+#include "dbp/check.h"
+#include "dbp/footprint.h"
+#include "dbp_plus_internal.h"
+
+namespace dbp {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+[[noreturn]] void Bad(const std::string& field, double value, const std::string& range) {
+  std::ostringstream os;
+  os << "dbp_plus." << field << " must be " << range << ", got " << value;
+  throw std::invalid_argument(os.str());
+}
+
+// Why a candidate was dropped (the no_grasp message counts them).
+enum Blocked { kNoObject, kTooWide, kFinger, kPalm, kAvoided, kNumBlocked };
+
+// The object along one closing line: its run of pixels from the centre out to where the surface
+// drops edge_drop below its top, on both sides.
+struct Run {
+  int blocked = -1;                 // -1: found; else kNoObject or kTooWide
+  double top_m = kInf;              // smallest obstacle depth along the run
+  cv::Point2d lo_m, hi_m;           // lateral positions of the run's two end pixels
+};
+
+Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_px,
+             double drop_m) {
+  Run run;
+  const cv::Mat& depth = map.depth_m;
+  const int cu = static_cast<int>(std::lround(c.x)), cv_ = static_cast<int>(std::lround(c.y));
+  if (cu < 0 || cv_ < 0 || cu >= depth.cols || cv_ >= depth.rows || !map.known.at<uint8_t>(cv_, cu)) {
+    run.blocked = kNoObject;
+    return run;
+  }
+  // The object is made of readings inside the workspace: an obstacle the map put where the image
+  // has none (no reading, outside the workspace) is never part of it, and ends its run.
+  double top = kInf;
+  for (int dv = -1; dv <= 1; ++dv) {
+    for (int du = -1; du <= 1; ++du) {
+      const int u = cu + du, v = cv_ + dv;
+      if (u >= 0 && v >= 0 && u < depth.cols && v < depth.rows && map.known.at<uint8_t>(v, u)) {
+        top = std::min(top, static_cast<double>(depth.at<float>(v, u)));
+      }
+    }
+  }
+  if (depth.at<float>(cv_, cu) > top + drop_m) {
+    run.blocked = kNoObject;
+    return run;
+  }
+  constexpr double kStep = 0.5;
+  const int steps = static_cast<int>(std::ceil(max_px / kStep)) + 1;
+  cv::Point end[2] = {{cu, cv_}, {cu, cv_}};
+  for (int side = 0; side < 2; ++side) {
+    const double s = side == 0 ? -kStep : kStep;
+    bool edge = false;
+    for (int i = 1; i <= steps; ++i) {
+      const int u = static_cast<int>(std::lround(c.x + i * s * dir.x));
+      const int v = static_cast<int>(std::lround(c.y + i * s * dir.y));
+      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;  // no edge in the image
+      const double d = depth.at<float>(v, u);
+      if (d > top + drop_m || !map.known.at<uint8_t>(v, u)) {
+        edge = true;
+        break;
+      }
+      top = std::min(top, d);
+      end[side] = {u, v};
+    }
+    if (!edge) {
+      run.blocked = kTooWide;
+      return run;
+    }
+  }
+  // The top may have risen along the way (a slope, a streak of flying pixels): the run ends at
+  // the last pixel within drop of the final top.
+  for (int side = 0; side < 2; ++side) {
+    const double s = side == 0 ? -kStep : kStep;
+    end[side] = {cu, cv_};
+    for (int i = 1; i <= steps; ++i) {
+      const int u = static_cast<int>(std::lround(c.x + i * s * dir.x));
+      const int v = static_cast<int>(std::lround(c.y + i * s * dir.y));
+      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;
+      if (depth.at<float>(v, u) > top + drop_m || !map.known.at<uint8_t>(v, u)) break;
+      end[side] = {u, v};
+    }
+  }
+  if (depth.at<float>(cv_, cu) > top + drop_m) {
+    run.blocked = kNoObject;
+    return run;
+  }
+  run.top_m = top;
+  const auto lateral = [&](cv::Point p) {
+    const double d = depth.at<float>(p.y, p.x);
+    return cv::Point2d(map.xn[p.x] * d, map.yn[p.y] * d);
+  };
+  run.lo_m = lateral(end[0]);
+  run.hi_m = lateral(end[1]);
+  return run;
+}
+
+// One clear candidate.
+struct Option {
+  int region = 0;  // index of its group
+  int angle_index = 0;
+  int position = 0;  // 0 = centroid, 1 + i = top i
+  int offset = 0;    // 0, 1 = -offset, 2 = +offset
+  double angle_deg = 0.0;
+  cv::Point2d center_m;
+  double opening_m = 0.0;
+  double top_m = 0.0;
+  double tip_m = 0.0;
+  double pre = 0.0;    // score without the cost term
+  double score = 0.0;
+  CostTerms terms;
+};
+
+// Total order: lower score, then cluster, angle, position, offset.
+bool Before(const Option& a, const Option& b, double Option::*key) {
+  if (a.*key != b.*key) return a.*key < b.*key;
+  if (a.region != b.region) return a.region < b.region;
+  if (a.angle_index != b.angle_index) return a.angle_index < b.angle_index;
+  if (a.position != b.position) return a.position < b.position;
+  return a.offset < b.offset;
+}
+
+}  // namespace
+
+void DbpPlusOptions::Validate() const {
+  if (!(std::isfinite(top_radius_m) && top_radius_m > 0.0 && top_radius_m <= 1.0)) {
+    Bad("top_radius_m", top_radius_m, "in (0, 1] m");
+  }
+  if (max_tops < 0 || max_tops > 64) Bad("max_tops", max_tops, "in [0, 64]");
+  if (max_scene_tops < 0 || max_scene_tops > 256) {
+    Bad("max_scene_tops", max_scene_tops, "in [0, 256]");
+  }
+  if (!(std::isfinite(offset_m) && offset_m >= 0.0 && offset_m <= 0.1)) {
+    Bad("offset_m", offset_m, "0 (off) or in (0, 0.1] m");
+  }
+  if (!(std::isfinite(edge_drop_m) && edge_drop_m > 0.0 && edge_drop_m <= 1.0)) {
+    Bad("edge_drop_m", edge_drop_m, "in (0, 1] m");
+  }
+  if (!(std::isfinite(min_grip_m) && min_grip_m > 0.0 && min_grip_m <= 1.0)) {
+    Bad("min_grip_m", min_grip_m, "in (0, 1] m");
+  }
+  if (!(std::isfinite(min_extent_m) && min_extent_m >= 0.0 && min_extent_m <= 1.0)) {
+    Bad("min_extent_m", min_extent_m, "in [0, 1] m");
+  }
+  if (max_clusters < 1) Bad("max_clusters", max_clusters, ">= 1");
+  if (max_evaluated < 1) Bad("max_evaluated", max_evaluated, ">= 1");
+  if (!(std::isfinite(grip_weight) && grip_weight >= 0.0 && grip_weight <= 10.0)) {
+    Bad("grip_weight", grip_weight, "in [0, 10]");
+  }
+  if (!(std::isfinite(cost_weight_m) && cost_weight_m >= 0.0 && cost_weight_m <= 1.0)) {
+    Bad("cost_weight_m", cost_weight_m, "in [0, 1] m");
+  }
+  if (!(std::isfinite(cost_cap) && cost_cap > 0.0 && cost_cap <= 1e6)) {
+    Bad("cost_cap", cost_cap, "in (0, 1e6]");
+  }
+}
+
+std::vector<cv::Point> FindTops(const PixelSet& pixels, const Region& region, double radius_px,
+                                int max_tops) {
+  if (!(std::isfinite(radius_px) && radius_px > 0.0)) {
+    std::ostringstream os;
+    os << "FindTops: radius_px must be finite and > 0, got " << radius_px;
+    throw std::invalid_argument(os.str());
+  }
+  if (max_tops < 0) {
+    throw std::invalid_argument("FindTops: max_tops must be >= 0, got " +
+                                std::to_string(max_tops));
+  }
+  std::vector<cv::Point> tops;
+  if (max_tops == 0 || region.members.empty()) return tops;
+  constexpr int kCell = 4;
+  int u0 = std::numeric_limits<int>::max(), v0 = u0, u1 = -1, v1 = -1;
+  for (const int i : region.members) {
+    if (i < 0 || static_cast<std::size_t>(i) >= pixels.pixels.size() ||
+        pixels.depth_m.size() != pixels.pixels.size()) {
+      throw std::invalid_argument("FindTops: member " + std::to_string(i) +
+                                  " is not a pixel of the pixel set");
+    }
+    const cv::Point& p = pixels.pixels[i];
+    u0 = std::min(u0, p.x);
+    v0 = std::min(v0, p.y);
+    u1 = std::max(u1, p.x);
+    v1 = std::max(v1, p.y);
+  }
+  const int cw = (u1 - u0) / kCell + 1, ch = (v1 - v0) / kCell + 1;
+  // Per cell: the closest member (depth, then raster order, which is the members' order).
+  std::vector<int> best(static_cast<std::size_t>(cw) * ch, -1);
+  for (const int i : region.members) {
+    const cv::Point& p = pixels.pixels[i];
+    int& b = best[static_cast<std::size_t>((p.y - v0) / kCell) * cw + (p.x - u0) / kCell];
+    if (b < 0 || pixels.depth_m[i] < pixels.depth_m[b]) b = i;
+  }
+  const auto less = [&](int a, int b) {
+    return pixels.depth_m[a] != pixels.depth_m[b] ? pixels.depth_m[a] < pixels.depth_m[b] : a < b;
+  };
+  const int r = static_cast<int>(std::ceil(radius_px / kCell));
+  std::vector<int> found;
+  for (int cy = 0; cy < ch; ++cy) {
+    for (int cx = 0; cx < cw; ++cx) {
+      const int i = best[static_cast<std::size_t>(cy) * cw + cx];
+      if (i < 0) continue;
+      const cv::Point& p = pixels.pixels[i];
+      bool top = true;
+      for (int dy = -r; dy <= r && top; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= ch) continue;
+        for (int dx = -r; dx <= r; ++dx) {
+          const int x = cx + dx;
+          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
+          const int j = best[static_cast<std::size_t>(y) * cw + x];
+          if (j < 0) continue;
+          const cv::Point& q = pixels.pixels[j];
+          const double du = q.x - p.x, dv = q.y - p.y;
+          if (du * du + dv * dv <= radius_px * radius_px && less(j, i)) {
+            top = false;
+            break;
+          }
+        }
+      }
+      if (top) found.push_back(i);
+    }
+  }
+  std::sort(found.begin(), found.end(), less);
+  if (static_cast<int>(found.size()) > max_tops) found.resize(max_tops);
+  for (const int i : found) tops.push_back(pixels.pixels[i]);
+  return tops;
+}
+
+std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m, int max_tops) {
+  if (!(std::isfinite(top_radius_m) && top_radius_m > 0.0)) {
+    std::ostringstream os;
+    os << "FindSceneTops: top_radius_m must be finite and > 0, got " << top_radius_m;
+    throw std::invalid_argument(os.str());
+  }
+  if (max_tops < 0) {
+    throw std::invalid_argument("FindSceneTops: max_tops must be >= 0, got " +
+                                std::to_string(max_tops));
+  }
+  std::vector<cv::Point> tops;
+  if (max_tops == 0 || map.depth_m.empty()) return tops;
+  constexpr int kCell = ObstacleMap::kCell;
+  const int width = map.depth_m.cols, height = map.depth_m.rows;
+  const int cw = (width + kCell - 1) / kCell, ch = (height + kCell - 1) / kCell;
+  std::vector<cv::Point> best(static_cast<std::size_t>(cw) * ch, cv::Point(-1, -1));
+  std::vector<float> depth(best.size(), std::numeric_limits<float>::infinity());
+  for (int v = 0; v < height; ++v) {
+    const float* d = map.depth_m.ptr<float>(v);
+    const uint8_t* known = map.known.ptr<uint8_t>(v);
+    for (int u = 0; u < width; ++u) {
+      if (!known[u]) continue;
+      const std::size_t c = static_cast<std::size_t>(v / kCell) * cw + u / kCell;
+      if (d[u] < depth[c]) {
+        depth[c] = d[u];
+        best[c] = {u, v};
+      }
+    }
+  }
+  const double fx = map.intrinsics.fx;
+  std::vector<std::size_t> found;
+  for (int cy = 0; cy < ch; ++cy) {
+    for (int cx = 0; cx < cw; ++cx) {
+      const std::size_t i = static_cast<std::size_t>(cy) * cw + cx;
+      if (best[i].x < 0) continue;
+      const double radius_px = fx * top_radius_m / depth[i];
+      const int r = static_cast<int>(std::ceil(radius_px / kCell));
+      bool top = true;
+      for (int dy = -r; dy <= r && top; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= ch) continue;
+        for (int dx = -r; dx <= r; ++dx) {
+          const int x = cx + dx;
+          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
+          const std::size_t j = static_cast<std::size_t>(y) * cw + x;
+          if (best[j].x < 0) continue;
+          const double du = best[j].x - best[i].x, dv = best[j].y - best[i].y;
+          if (du * du + dv * dv > radius_px * radius_px) continue;
+          if (depth[j] < depth[i] || (depth[j] == depth[i] && j < i)) {
+            top = false;
+            break;
+          }
+        }
+      }
+      if (top) found.push_back(i);
+    }
+  }
+  std::sort(found.begin(), found.end(), [&](std::size_t a, std::size_t b) {
+    return depth[a] != depth[b] ? depth[a] < depth[b] : a < b;
+  });
+  if (static_cast<int>(found.size()) > max_tops) found.resize(max_tops);
+  for (const std::size_t i : found) tops.push_back(best[i]);
+  return tops;
+}
+
+namespace internal {
+
+void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOptions& options,
+                 const std::vector<char>& reachable, PlanResult& result) {
+  PlanDiagnostics& diag = result.diagnostics;
+  const Intrinsics& k = input.intrinsics;
+  const FootprintOptions& fo = options.footprint;
+  const DbpPlusOptions& po = options.plus;
+  const double fx = k.fx;
+
+  auto t = Clock::now();
+  const ObstacleMap map = MakeObstacleMap(depth_m, k, input.workspace, fo);
+  diag.ddi_m = ComputeDdi(depth_m, options.ddi);
+  result.timing_ms["ddi"] = MsSince(t);
+
+  t = Clock::now();
+  // Groups of candidate centres: each reachable cluster (centroid and tops), then each scene top
+  // outside every cluster; examined closest first.
+  struct Group {
+    int region = -1;      // index into the regions, -1 for a scene top
+    int cluster_id = 0;   // the cluster's id; a scene top: number of clusters + its rank
+    double depth_m = 0.0;
+    double px_per_m = 0.0;
+    std::vector<cv::Point2d> positions;
+  };
+  std::vector<Group> groups;
+  for (std::size_t i = 0; i < diag.regions.size(); ++i) {
+    if (!reachable[i]) continue;
+    const Region& region = diag.regions[i];
+    Group g;
+    g.region = static_cast<int>(i);
+    g.cluster_id = region.id;
+    g.depth_m = region.min_depth_m;
+    g.px_per_m = fx / region.median_depth_m;
+    g.positions.push_back(region.centroid_px);
+    for (const cv::Point& p : FindTops(diag.kept, region, po.top_radius_m * g.px_per_m, po.max_tops)) {
+      g.positions.emplace_back(p.x, p.y);
+    }
+    groups.push_back(std::move(g));
+  }
+  const std::vector<cv::Point> scene_tops = FindSceneTops(map, po.top_radius_m, po.max_scene_tops);
+  for (std::size_t i = 0; i < scene_tops.size(); ++i) {
+    const cv::Point& p = scene_tops[i];
+    if (!diag.labels.empty() && diag.labels.at<int>(p.y, p.x) >= 0) continue;  // a cluster's
+    Group g;
+    g.cluster_id = static_cast<int>(diag.regions.size() + i);
+    g.depth_m = map.depth_m.at<float>(p.y, p.x);
+    g.px_per_m = fx / g.depth_m;
+    g.positions.emplace_back(p.x, p.y);
+    groups.push_back(std::move(g));
+  }
+  std::vector<int> order(groups.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return groups[a].depth_m != groups[b].depth_m ? groups[a].depth_m < groups[b].depth_m : a < b;
+  });
+  const int n = options.candidates.num_angles;
+  const double max_open = std::min(fo.stroke_m, options.modifier.max_opening_m);
+  const double fixed = options.modifier.fixed_width_m;
+  const double margin = options.modifier.margin_m;
+  const double need_extra = fixed > 0.0 ? 0.0 : margin;
+  const double max_grip = options.reach.max_grip_depth_m;
+  int blocked[kNumBlocked] = {0, 0, 0, 0, 0};
+  int num_candidates = 0, clusters_with_grasp = 0, clusters_examined = 0;
+  std::vector<Option> chosen;
+  for (const int gi : order) {
+    if (clusters_with_grasp >= po.max_clusters) break;
+    ++clusters_examined;
+    const Group& group = groups[gi];
+    const double px_per_m = group.px_per_m;
+    const std::vector<cv::Point2d>& positions = group.positions;
+    const double offset_px = po.offset_m * px_per_m;
+    const int num_offsets = po.offset_m > 0.0 ? 3 : 1;
+    std::vector<Option> clear;
+    for (int pi = 0; pi < static_cast<int>(positions.size()); ++pi) {
+      for (int a = 0; a < n; ++a) {
+        const double angle = a * 180.0 / n;
+        const double rad = angle * M_PI / 180.0;
+        const cv::Point2d dir(a == 0 ? 1.0 : std::cos(rad), std::sin(rad));
+        const cv::Point2d across(-dir.y, dir.x);
+        for (int oi = 0; oi < num_offsets; ++oi) {
+          ++num_candidates;
+          const cv::Point2d c =
+              positions[pi] + (oi == 0 ? 0.0 : oi == 1 ? -offset_px : offset_px) * across;
+          // The object's edges where the surface lies twice edge_drop below its top (the fingers
+          // then straddle its bulge down to there); a low object on a floor has no such edge
+          // within the stroke, and gets the edges at edge_drop.
+          Run run = WalkLine(map, c, dir, max_open * px_per_m + 2.0, 2.0 * po.edge_drop_m);
+          if (run.blocked == kTooWide ||
+              (run.blocked < 0 &&
+               std::abs((run.hi_m - run.lo_m).dot(dir)) + run.top_m / fx + need_extra > max_open)) {
+            run = WalkLine(map, c, dir, max_open * px_per_m + 2.0, po.edge_drop_m);
+          }
+          if (run.blocked >= 0) {
+            ++blocked[run.blocked];
+            continue;
+          }
+          const double top = run.top_m;
+          const double extent = std::abs((run.hi_m - run.lo_m).dot(dir)) + top / fx;
+          if (extent < po.min_extent_m) {
+            ++blocked[kNoObject];
+            continue;
+          }
+          if (extent + need_extra > max_open) {
+            ++blocked[kTooWide];
+            continue;
+          }
+          const double opening = fixed > 0.0 ? std::min(fixed, max_open) : extent + margin;
+          const cv::Point2d center = 0.5 * (run.lo_m + run.hi_m);
+          const GripperRects rects = MakeGripperRects(fo, center, dir, opening);
+          const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
+          // Palm: its underside (tips - finger length) stays palm_clearance above everything.
+          const double palm = MinDepthUnder(map, rects.palm, 0.0, top + fo.finger_length_m,
+                                            floor_needed - fo.finger_length_m + fo.palm_clearance_m,
+                                            true);
+          // The object's own pixels lie under the palm; a coarse cell may miss them at the edge.
+          const double palm_limit = std::min(palm, top) + fo.finger_length_m - fo.palm_clearance_m;
+          if (palm_limit < floor_needed) {
+            ++blocked[kPalm];
+            continue;
+          }
+          const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
+          const double stop = floor_needed + fo.finger_clearance_m;
+          double finger = MinDepthUnder(map, rects.finger[0], 0.0, far, stop, false);
+          if (finger >= stop) {
+            finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far, stop, false));
+          }
+          const double finger_limit = finger - fo.finger_clearance_m;
+          if (finger_limit < floor_needed) {
+            ++blocked[kFinger];
+            continue;
+          }
+          double tip = std::min(palm_limit, finger_limit);
+          if (max_grip > 0.0) tip = std::min(tip, top + std::max(max_grip, po.min_grip_m));
+          if (!input.avoid.empty() &&
+              InAvoidPlace(input.avoid, Eigen::Vector3d(center.x, center.y, tip))) {
+            ++blocked[kAvoided];
+            continue;
+          }
+          Option o;
+          o.region = gi;
+          o.angle_index = a;
+          o.position = pi;
+          o.offset = oi;
+          o.angle_deg = angle;
+          o.center_m = center;
+          o.opening_m = opening;
+          o.top_m = top;
+          o.tip_m = tip;
+          o.pre = top - po.grip_weight * (tip - top);
+          clear.push_back(o);
+        }
+      }
+    }
+    if (clear.empty()) continue;
+    ++clusters_with_grasp;
+    std::sort(clear.begin(), clear.end(),
+              [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
+    if (static_cast<int>(clear.size()) > po.max_evaluated) clear.resize(po.max_evaluated);
+    for (Option& o : clear) {
+      // DBP's cost e on the profile through the centre, x_l at the object's depth.
+      const cv::Point2d c_px(k.cx + fx * o.center_m.x / o.top_m, k.cy + k.fy * o.center_m.y / o.top_m);
+      const double x_l = fx * options.evaluator.max_opening_m / o.top_m;
+      const Profile profile =
+          SampleProfile(diag.ddi_m, c_px, o.angle_deg, x_l, options.evaluator.sample_step_px);
+      o.terms = EvaluateProfile(profile, x_l, options.evaluator);
+      o.score = o.pre + po.cost_weight_m * std::min(o.terms.e, po.cost_cap);
+      ScoredCandidate s;
+      s.candidate.region_index = group.region;
+      s.candidate.cluster_id = group.cluster_id;
+      s.candidate.angle_index = o.angle_index;
+      s.candidate.center_px = c_px;
+      s.candidate.angle_deg = o.angle_deg;
+      s.candidate.width_px = o.opening_m * fx / o.top_m;
+      s.x_l_px = x_l;
+      s.terms = o.terms;
+      diag.candidates.push_back(s);
+    }
+    std::sort(clear.begin(), clear.end(),
+              [](const Option& a, const Option& b) { return Before(a, b, &Option::score); });
+    const int keep = std::min<int>(options.grasps_per_cluster, static_cast<int>(clear.size()));
+    chosen.insert(chosen.end(), clear.begin(), clear.begin() + keep);
+  }
+  std::sort(chosen.begin(), chosen.end(),
+            [](const Option& a, const Option& b) { return Before(a, b, &Option::score); });
+  result.timing_ms["footprint"] = MsSince(t);
+
+  if (chosen.empty()) {
+    std::ostringstream os;
+    os << "no DBP+ candidate of the " << clusters_examined
+       << " clusters and scene tops examined clears: of "
+       << num_candidates << " candidates, " << blocked[kFinger]
+       << " were blocked under a finger (a surface less than footprint.finger_clearance_m = "
+       << fo.finger_clearance_m << " m below the tips at dbp_plus.min_grip_m = " << po.min_grip_m
+       << " m of grip), " << blocked[kPalm] << " under the palm, " << blocked[kTooWide]
+       << " were wider than the opening or had no edge in the image, " << blocked[kNoObject]
+       << " had no object (or one narrower than dbp_plus.min_extent_m) under the centre, " << blocked[kAvoided] << " lay in one of the "
+       << input.avoid.size() << " places to avoid";
+    result.status = PlanStatus::kNoGrasp;
+    result.message = os.str();
+    result.grasps.clear();
+    return;
+  }
+  for (const Option& o : chosen) {
+    Grasp g;
+    g.cluster_id = groups[o.region].cluster_id;
+    g.angle_index = o.angle_index;
+    g.p_CG = Eigen::Vector3d(o.center_m.x, o.center_m.y, o.tip_m);
+    g.center_px = cv::Point2d(k.cx + fx * o.center_m.x / o.tip_m, k.cy + k.fy * o.center_m.y / o.tip_m);
+    g.angle_deg = o.angle_deg;
+    g.width_m = o.opening_m;
+    g.width_px = o.opening_m * fx / o.top_m;
+    g.reach_depth_m = o.tip_m;
+    g.R_CG = GraspRotation(o.angle_deg);
+    g.score = o.score;
+    g.terms = o.terms;
+    DBP_CHECK(g.p_CG.allFinite() && std::isfinite(g.width_m) && std::isfinite(g.score));
+    result.grasps.push_back(g);
+  }
+  result.status = PlanStatus::kOk;
+  result.message.clear();
+}
+
+}  // namespace internal
+}  // namespace dbp

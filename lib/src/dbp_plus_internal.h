@@ -1,0 +1,25 @@
+// Internal: the DBP+ stages that follow Plan()'s regions (dbp_plus.h).
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "dbp/planner.h"
+
+namespace dbp::internal {
+
+/// Grasp frame G in C: x_G along the closing direction `angle_deg` in the image plane, z_G = +z_C
+/// (the approach), y_G = z_G x x_G.
+Eigen::Matrix3d GraspRotation(double angle_deg);
+
+/// DBP+ on `depth_m` (the input's depth without far readings) after Plan() has filled
+/// result.diagnostics' kept pixels, clusters, regions and labels; `reachable[i]` says whether
+/// region i is within kMaxOpeningPx. Fills result.grasps (ranked), status, message, timing_ms
+/// (except "total"), diagnostics.ddi_m and diagnostics.candidates (the clear candidates whose cost
+/// was computed).
+void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOptions& options,
+                 const std::vector<char>& reachable, PlanResult& result);
+
+}  // namespace dbp::internal

@@ -1,0 +1,480 @@
+// The gripper footprint check (footprint.h) and the DBP+ planner (dbp_plus.h) on synthetic depth
+// images built here.
+#include "dbp/footprint.h"
+
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "dbp/config.h"
+#include "dbp/dbp_plus.h"
+#include "dbp/json.h"
+#include "dbp/planner.h"
+#include "fixture.h"
+
+namespace dbp {
+namespace {
+
+using test::AddBoxTop;
+using test::AddLyingCylinder;
+using test::FlatDepth;
+using test::TestIntrinsics;
+
+constexpr int kW = 640, kH = 480;
+constexpr double kFx = 615.0;
+constexpr double kCx = (kW - 1) / 2.0, kCy = (kH - 1) / 2.0;
+
+std::string Thrown(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(nothing thrown)";
+}
+
+// Pixel column of lateral position x [m] at depth z [m].
+double U(double x_m, double z_m) { return kCx + kFx * x_m / z_m; }
+double V(double y_m, double z_m) { return kCy + kFx * y_m / z_m; }
+
+// An axis-aligned box top given in metres (lateral centre, size along x and y) at depth z, its
+// pixels set to `value` (default: z; 0 for a hole without readings).
+void AddMetricBox(cv::Mat& depth, double x_m, double y_m, double sx_m, double sy_m, float z_m,
+                  float value = -1.0f) {
+  const int u0 = static_cast<int>(std::ceil(U(x_m - sx_m / 2, z_m)));
+  const int u1 = static_cast<int>(std::floor(U(x_m + sx_m / 2, z_m))) + 1;
+  const int v0 = static_cast<int>(std::ceil(V(y_m - sy_m / 2, z_m)));
+  const int v1 = static_cast<int>(std::floor(V(y_m + sy_m / 2, z_m))) + 1;
+  AddBoxTop(depth, u0, v0, u1, v1, value < 0.0f ? z_m : value);
+}
+
+ObstacleMap Map(const cv::Mat& depth, const FootprintOptions& o = FootprintOptions(),
+                const Workspace& ws = Workspace()) {
+  return MakeObstacleMap(depth, TestIntrinsics(kW, kH), ws, o);
+}
+
+TEST(FootprintOptions, DefaultsAreThe2F85OfTheRobotsFolder) {
+  // robots/README.md: stroke 85 mm, pads 22 mm wide and 10 mm thick, fingers 60 mm below a
+  // 115 x 70 mm palm.
+  const FootprintOptions o;
+  EXPECT_DOUBLE_EQ(o.stroke_m, 0.085);
+  EXPECT_DOUBLE_EQ(o.finger_width_m, 0.022);
+  EXPECT_DOUBLE_EQ(o.finger_thickness_m, 0.010);
+  EXPECT_DOUBLE_EQ(o.finger_length_m, 0.060);
+  EXPECT_DOUBLE_EQ(o.palm_length_m, 0.115);
+  EXPECT_DOUBLE_EQ(o.palm_width_m, 0.070);
+  EXPECT_NO_THROW(o.Validate());
+}
+
+TEST(FootprintOptions, ImpossibleGrippersAreRefusedByNameWithTheValue) {
+  const auto message = [](const std::function<void(FootprintOptions&)>& set) {
+    FootprintOptions o;
+    set(o);
+    return Thrown([&] { o.Validate(); });
+  };
+  std::string m = message([](FootprintOptions& o) { o.finger_width_m = -0.01; });
+  EXPECT_NE(m.find("footprint.finger_width_m"), std::string::npos) << m;
+  EXPECT_NE(m.find("-0.01"), std::string::npos) << m;
+  m = message([](FootprintOptions& o) { o.finger_thickness_m = 0.09; });
+  EXPECT_NE(m.find("footprint.finger_thickness_m"), std::string::npos) << m;
+  EXPECT_NE(m.find("0.09"), std::string::npos) << m;
+  EXPECT_NE(m.find("stroke"), std::string::npos) << m;
+  m = message([](FootprintOptions& o) { o.palm_length_m = 0.1; });  // < 0.085 + 2 x 0.01
+  EXPECT_NE(m.find("footprint.palm_length_m"), std::string::npos) << m;
+  EXPECT_NE(m.find("0.1"), std::string::npos) << m;
+  m = message([](FootprintOptions& o) { o.palm_width_m = 0.02; });  // narrower than a pad
+  EXPECT_NE(m.find("footprint.palm_width_m"), std::string::npos) << m;
+  m = message([](FootprintOptions& o) { o.stroke_m = 0.0; });
+  EXPECT_NE(m.find("footprint.stroke_m"), std::string::npos) << m;
+  m = message([](FootprintOptions& o) { o.finger_clearance_m = std::nan(""); });
+  EXPECT_NE(m.find("footprint.finger_clearance_m"), std::string::npos) << m;
+  m = message([](FootprintOptions& o) { o.rim_depth_m = -1.0; });
+  EXPECT_NE(m.find("footprint.rim_depth_m"), std::string::npos) << m;
+  m = message([](FootprintOptions& o) { o.finger_length_m = std::numeric_limits<double>::infinity(); });
+  EXPECT_NE(m.find("footprint.finger_length_m"), std::string::npos) << m;
+}
+
+TEST(ObstacleMap, NoReadingAndOutsideTheWorkspaceAreObstaclesAtTheRim) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.8f);
+  depth.at<float>(100, 100) = 0.0f;
+  depth.at<float>(101, 100) = std::nanf("");
+  depth.at<float>(10, 10) = 0.9f;  // outside the workspace, deeper than the rim
+  depth.at<float>(11, 10) = 0.4f;  // outside the workspace, above the rim
+  Workspace ws;
+  ws.roi = cv::Rect(50, 50, 540, 380);
+  FootprintOptions o;
+  o.rim_depth_m = 0.5;
+  const ObstacleMap map = Map(depth, o, ws);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(100, 100), 0.5f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(101, 100), 0.5f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(10, 10), 0.5f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(11, 10), 0.4f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(200, 200), 0.8f);
+  EXPECT_EQ(map.known.at<uint8_t>(200, 200), 1);
+  EXPECT_EQ(map.known.at<uint8_t>(100, 100), 0);
+  EXPECT_EQ(map.known.at<uint8_t>(10, 10), 0);
+  // The wall outside stands where the camera saw it: its lateral depth is the reading.
+  EXPECT_FLOAT_EQ(map.lateral_m.at<float>(10, 10), 0.9f);
+  EXPECT_FLOAT_EQ(map.lateral_m.at<float>(100, 100), 0.5f);
+  EXPECT_EQ(map.num_no_reading, 2);
+}
+
+TEST(ObstacleMap, EstimatesTheRimFromTheReadingsOutsideTheWorkspace) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.8f);
+  Workspace ws;
+  ws.roi = cv::Rect(100, 100, 440, 280);
+  depth.setTo(cv::Scalar(0.55f));
+  depth(*ws.roi).setTo(cv::Scalar(0.8f));
+  const ObstacleMap map = Map(depth, FootprintOptions(), ws);
+  EXPECT_FLOAT_EQ(static_cast<float>(map.rim_depth_m), 0.55f);
+  // A frame without any reading cannot be estimated.
+  const std::string m = Thrown([] { Map(FlatDepth(kW, kH, 0.0f)); });
+  EXPECT_NE(m.find("footprint.rim_depth_m"), std::string::npos) << m;
+}
+
+TEST(MinDepthUnder, UsesThePerspectiveOfTheIntrinsics) {
+  // A 20 mm block top at 0.5 m, 150 mm right of the optical axis, over a floor at 0.7 m.
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, 0.15, 0.0, 0.02, 0.02, 0.5f);
+  const ObstacleMap map = Map(depth);
+  LateralRect over;
+  over.center_m = {0.15, 0.0};
+  over.half_along_m = over.half_across_m = 0.005;
+  for (const bool coarse : {false, true}) {
+    EXPECT_NEAR(MinDepthUnder(map, over, 0.0, 10.0, 0.0, coarse), 0.5, 1e-6) << coarse;
+  }
+  // Where a fixed pixels-per-metre at the floor's depth would put the block (its pixels seen at
+  // 0.7 m): nothing is seen there, the block hides that part of the floor.
+  LateralRect wrong = over;
+  wrong.center_m = {0.15 * 0.7 / 0.5, 0.0};
+  EXPECT_TRUE(std::isinf(MinDepthUnder(map, wrong, 0.0, 10.0, 0.0, false)));
+  LateralRect floor = over;
+  floor.center_m = {-0.15, 0.0};
+  EXPECT_NEAR(MinDepthUnder(map, floor, 0.0, 10.0, 0.0, false), 0.7, 1e-6);
+  // The depth range excludes the block.
+  EXPECT_NEAR(MinDepthUnder(map, over, 0.6, 10.0, 0.0, false), 0.7, 1e-6);
+  EXPECT_TRUE(std::isinf(MinDepthUnder(map, over, 0.8, 10.0, 0.0, false)));
+}
+
+TEST(CheckFootprint, FingersAndPalmSeeTheirOwnObstacles) {
+  // A 40 x 40 mm block (top 0.60 m) on a floor at 0.70 m, at the optical axis.
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, 0.0, 0.0, 0.04, 0.04, 0.6f);
+  const FootprintOptions o;
+  const cv::Point2d axis(1.0, 0.0);
+  {
+    const FootprintCheck c = CheckFootprint(Map(depth), o, {0.0, 0.0}, axis, 0.06, 0.63);
+    EXPECT_TRUE(c.Clear());
+    EXPECT_NEAR(c.finger_floor_m, 0.7, 1e-6);
+    EXPECT_NEAR(c.palm_floor_m, 0.6, 1e-6);
+    // Too deep: the tips would be within the clearance of the floor.
+    EXPECT_FALSE(CheckFootprint(Map(depth), o, {0.0, 0.0}, axis, 0.06, 0.698).fingers_clear);
+    // Too deep for the palm: its underside would be below the block's top.
+    EXPECT_FALSE(CheckFootprint(Map(depth), o, {0.0, 0.0}, axis, 0.06, 0.67).palm_clear);
+  }
+  {
+    // A neighbour 10 mm lower under the +x finger (the finger's centre lies at 35 mm).
+    cv::Mat d = depth.clone();
+    AddMetricBox(d, 0.045, 0.0, 0.02, 0.03, 0.61f);
+    const FootprintCheck c = CheckFootprint(Map(d), o, {0.0, 0.0}, axis, 0.06, 0.63);
+    EXPECT_FALSE(c.fingers_clear);
+    EXPECT_NEAR(c.finger_floor_m, 0.61, 1e-6);
+    // Closing along y instead, the fingers miss it (it lies 10-25 mm from the block's centre line
+    // along x, and the pads are 22 mm wide about that line: it is under a pad's half of 11 mm
+    // only from x = 35 mm on).
+    const FootprintCheck turned = CheckFootprint(Map(d), o, {0.0, 0.0}, {0.0, 1.0}, 0.06, 0.63);
+    EXPECT_TRUE(turned.fingers_clear);
+  }
+  {
+    // A tall neighbour beside the closing line, under the palm but under no finger.
+    cv::Mat d = depth.clone();
+    AddMetricBox(d, 0.0, 0.03, 0.02, 0.01, 0.52f);
+    const FootprintCheck c = CheckFootprint(Map(d), o, {0.0, 0.0}, axis, 0.06, 0.63);
+    EXPECT_TRUE(c.fingers_clear);
+    EXPECT_FALSE(c.palm_clear);
+    EXPECT_NEAR(c.palm_floor_m, 0.52, 1e-6);
+  }
+  {
+    // Pixels with no reading under a finger are obstacles at the rim.
+    cv::Mat d = depth.clone();
+    // (The obstacle stands where the pixels' rays cross the rim depth.)
+    AddMetricBox(d, -0.035, 0.0, 0.004, 0.004, 0.5f, 0.0f);
+    FootprintOptions rim = o;
+    rim.rim_depth_m = 0.5;
+    EXPECT_FALSE(CheckFootprint(Map(d, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
+    EXPECT_TRUE(CheckFootprint(Map(depth, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).Clear());
+  }
+}
+
+TEST(CheckFootprint, RefusesBadArguments) {
+  const ObstacleMap map = Map(FlatDepth(kW, kH, 0.7f));
+  const FootprintOptions o;
+  EXPECT_NE(Thrown([&] { CheckFootprint(map, o, {0, 0}, {1, 0}, 0.2, 0.6); }).find("opening_m"),
+            std::string::npos);
+  EXPECT_NE(Thrown([&] { CheckFootprint(map, o, {0, 0}, {1, 0}, 0.05, std::nan("")); })
+                .find("tip_depth_m"),
+            std::string::npos);
+  EXPECT_NE(Thrown([&] { CheckFootprint(map, o, {0, 0}, {2, 0}, 0.05, 0.6); }).find("axis"),
+            std::string::npos);
+}
+
+TEST(FindTops, TwoTouchingCylindersGiveTwoTops) {
+  // Two 40 mm cylinders lying side by side along u, axes at 0.62 m: one cluster, two ridges.
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  const double r = 0.02, axis_m = 0.62;
+  const double v1 = kCy - kFx * r / axis_m, v2 = kCy + kFx * r / axis_m;
+  AddLyingCylinder(depth, 200, 440, v1, axis_m, r, kFx);
+  AddLyingCylinder(depth, 200, 440, v2, axis_m, r, kFx);
+  // Every pixel of the two cylinders is one cluster.
+  PixelSet pixels;
+  pixels.width = kW;
+  pixels.height = kH;
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) {
+      if (depth.at<float>(v, u) < 0.69f) {
+        pixels.pixels.emplace_back(u, v);
+        pixels.depth_m.push_back(depth.at<float>(v, u));
+      }
+    }
+  }
+  Clusters clusters;
+  clusters.labels.assign(pixels.pixels.size(), 0);
+  clusters.is_core.assign(pixels.pixels.size(), 1);
+  clusters.num_clusters = 1;
+  const std::vector<Region> regions = DescribeRegions(pixels, clusters);
+  ASSERT_EQ(regions.size(), 1u);
+  const std::vector<cv::Point> tops = FindTops(pixels, regions[0], kFx * 0.02 / 0.6, 16);
+  bool on_first = false, on_second = false;
+  for (const cv::Point& p : tops) {
+    on_first = on_first || std::abs(p.y - v1) <= 2.0;
+    on_second = on_second || std::abs(p.y - v2) <= 2.0;
+    EXPECT_TRUE(std::abs(p.y - v1) <= 2.0 || std::abs(p.y - v2) <= 2.0) << p;
+  }
+  EXPECT_TRUE(on_first && on_second);
+  EXPECT_THROW(FindTops(pixels, regions[0], 0.0, 4), std::invalid_argument);
+}
+
+PlanInput Input(const cv::Mat& depth) {
+  PlanInput in;
+  in.depth_m = depth;
+  in.intrinsics = TestIntrinsics(kW, kH);
+  return in;
+}
+
+PlannerOptions PlusOptions() {
+  PlannerOptions o;
+  o.method = Method::kDbpPlus;
+  o.filter.keep_fraction = 0.05;
+  return o;
+}
+
+TEST(DbpPlus, GraspsALoneBlockAcrossItsNarrowSideAtTheRightDepth) {
+  // A 30 x 70 mm block, top at 0.60 m, on a floor at 0.70 m, off the optical axis.
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, 0.05, -0.03, 0.03, 0.07, 0.6f);
+  const PlannerOptions o = PlusOptions();
+  const PlanResult r = Plan(Input(depth), o);
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+  const Grasp& g = r.grasps.front();
+  // On the block: centred across the closing axis, somewhere along the 70 mm side.
+  EXPECT_NEAR(g.p_CG.x(), 0.05, 0.004);
+  EXPECT_NEAR(g.p_CG.y(), -0.03, 0.035);
+  // Closing across the 30 mm side (along x): 30 mm + 10 mm margin.
+  EXPECT_LT(std::min(g.angle_deg, 180.0 - g.angle_deg), 20.0) << g.angle_deg;
+  EXPECT_NEAR(g.width_m, 0.04, 0.004);
+  // The tips go below the top by at least the minimum grip and stay clear of the floor.
+  EXPECT_GE(g.reach_depth_m, 0.6 + o.plus.min_grip_m - 1e-9);
+  EXPECT_LE(g.reach_depth_m, 0.7 - o.footprint.finger_clearance_m + 1e-9);
+  // p_CG and the pixel centre agree.
+  EXPECT_NEAR(BackProject(TestIntrinsics(kW, kH), g.center_px, g.reach_depth_m).x(), g.p_CG.x(), 1e-9);
+  const FootprintCheck c =
+      CheckFootprint(Map(depth), o.footprint, {g.p_CG.x(), g.p_CG.y()},
+                     {g.R_CG(0, 0), g.R_CG(1, 0)}, g.width_m, g.reach_depth_m);
+  EXPECT_TRUE(c.Clear());
+  EXPECT_EQ(ToString(Method::kDbpPlus), std::string("dbp+"));
+  EXPECT_EQ(ParseMethod("dbp+"), Method::kDbpPlus);
+}
+
+// The property of the issue: a grasp whose finger or palm footprint overlaps a surface above its
+// finger tips (by the clearances) is never ranked first. Random scenes of boxes of random sizes
+// and heights; every ranked-first DBP+ grasp is checked at full resolution. DBP's first grasps on
+// the same scenes are checked too, to show that the scenes do hold such collisions.
+TEST(DbpPlus, PropertyTheFirstGraspNeverOverlapsASurfaceAboveItsTips) {
+  std::mt19937_64 rng(test::TestSeed(20240610));
+  const int iterations = test::TestIterations(25);
+  int plus_planned = 0, dbp_colliding = 0;
+  for (int i = 0; i < iterations; ++i) {
+    auto u = [&] { return test::Uniform01(rng); };
+    cv::Mat depth = FlatDepth(kW, kH, 0.75f);
+    const int boxes = 3 + static_cast<int>(rng() % 8);
+    for (int b = 0; b < boxes; ++b) {
+      AddMetricBox(depth, -0.15 + 0.3 * u(), -0.1 + 0.2 * u(), 0.02 + 0.08 * u(),
+                   0.02 + 0.1 * u(), static_cast<float>(0.55 + 0.17 * u()));
+    }
+    SCOPED_TRACE(i);
+    for (const Method m : {Method::kDbpPlus, Method::kDbp}) {
+      PlannerOptions o = PlusOptions();
+      o.method = m;
+      const PlanResult r = Plan(Input(depth), o);
+      if (r.status != PlanStatus::kOk) continue;
+      const Grasp& g = r.grasps.front();
+      const FootprintCheck c =
+          CheckFootprint(Map(depth), o.footprint, {g.p_CG.x(), g.p_CG.y()},
+                         {g.R_CG(0, 0), g.R_CG(1, 0)}, std::min(g.width_m, o.footprint.stroke_m),
+                         g.reach_depth_m);
+      if (m == Method::kDbpPlus) {
+        ++plus_planned;
+        EXPECT_TRUE(c.fingers_clear) << "finger floor " << c.finger_floor_m << " tips "
+                                     << g.reach_depth_m;
+        EXPECT_TRUE(c.palm_clear) << "palm floor " << c.palm_floor_m << " tips "
+                                  << g.reach_depth_m;
+      } else {
+        dbp_colliding += !c.Clear();
+      }
+    }
+  }
+  EXPECT_GE(plus_planned, iterations * 3 / 4);
+  EXPECT_GT(dbp_colliding, 0) << "the scenes hold no collision for DBP: the property is vacuous";
+}
+
+TEST(DbpPlus, FailureMemorySkipsToTheNextGraspAndSaysWhenAllAreAvoided) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, -0.08, 0.0, 0.03, 0.06, 0.6f);
+  AddMetricBox(depth, 0.08, 0.02, 0.04, 0.05, 0.62f);
+  const PlannerOptions o = PlusOptions();
+  PlanInput in = Input(depth);
+  const PlanResult first = Plan(in, o);
+  ASSERT_EQ(first.status, PlanStatus::kOk) << first.message;
+  in.avoid.push_back({first.grasps.front().p_CG, 0.02});
+  const PlanResult second = Plan(in, o);
+  ASSERT_EQ(second.status, PlanStatus::kOk) << second.message;
+  for (const Grasp& g : second.grasps) EXPECT_FALSE(InAvoidPlace(in.avoid, g.p_CG));
+  EXPECT_GT((second.grasps.front().p_CG - first.grasps.front().p_CG).head<2>().norm(), 0.02);
+  in.avoid = {{Eigen::Vector3d(0, 0, 0.6), 1.0}};
+  const PlanResult none = Plan(in, o);
+  EXPECT_EQ(none.status, PlanStatus::kNoGrasp);
+  EXPECT_TRUE(none.grasps.empty());
+  EXPECT_NE(none.message.find("places to avoid"), std::string::npos) << none.message;
+}
+
+TEST(DbpPlus, NoGraspSaysWhatBlockedTheCandidates) {
+  // A 120 mm block, wider than the stroke every way, and a 30 mm block walled in by two tall
+  // neighbours that leave no room for a finger.
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, -0.1, 0.0, 0.12, 0.12, 0.6f);
+  const PlanResult wide = Plan(Input(depth), PlusOptions());
+  EXPECT_EQ(wide.status, PlanStatus::kNoGrasp);
+  EXPECT_NE(wide.message.find("wider than the opening"), std::string::npos) << wide.message;
+  cv::Mat walled = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(walled, 0.0, 0.0, 0.03, 0.03, 0.65f);
+  AddMetricBox(walled, 0.0, -0.04, 0.2, 0.05, 0.5f);
+  AddMetricBox(walled, 0.0, 0.04, 0.2, 0.05, 0.5f);
+  AddMetricBox(walled, -0.06, 0.0, 0.07, 0.03, 0.5f);
+  AddMetricBox(walled, 0.06, 0.0, 0.07, 0.03, 0.5f);
+  PlannerOptions o = PlusOptions();
+  o.filter.keep_fraction = 0.5;
+  const PlanResult r = Plan(Input(walled), o);
+  ASSERT_EQ(r.status, PlanStatus::kNoGrasp) << r.grasps.front().p_CG.transpose();
+  EXPECT_NE(r.message.find("under the palm"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("under a finger"), std::string::npos) << r.message;
+}
+
+TEST(DbpPlus, BadOptionsAreRefusedByName) {
+  const PlanInput in = Input(FlatDepth(kW, kH, 0.7f));
+  PlannerOptions o = PlusOptions();
+  o.footprint.finger_thickness_m = 0.2;
+  std::string m = Thrown([&] { Plan(in, o); });
+  EXPECT_NE(m.find("footprint.finger_thickness_m"), std::string::npos) << m;
+  o = PlusOptions();
+  o.plus.top_radius_m = -1.0;
+  m = Thrown([&] { Plan(in, o); });
+  EXPECT_NE(m.find("dbp_plus.top_radius_m"), std::string::npos) << m;
+  EXPECT_NE(m.find("-1"), std::string::npos) << m;
+  o = PlusOptions();
+  o.plus.max_clusters = 0;
+  EXPECT_NE(Thrown([&] { Plan(in, o); }).find("dbp_plus.max_clusters"), std::string::npos);
+  o = PlusOptions();
+  o.plus.grip_weight = std::nan("");
+  EXPECT_NE(Thrown([&] { Plan(in, o); }).find("dbp_plus.grip_weight"), std::string::npos);
+}
+
+TEST(DbpPlus, AllInvalidAndEmptyFramesGetNoGraspOrAClearError) {
+  PlanInput in = Input(FlatDepth(kW, kH, 0.0f));
+  const PlanResult r = Plan(in, PlusOptions());
+  EXPECT_EQ(r.status, PlanStatus::kNoGrasp);
+  EXPECT_FALSE(r.message.empty());
+  in.depth_m = cv::Mat();
+  EXPECT_THROW(Plan(in, PlusOptions()), std::invalid_argument);
+}
+
+TEST(DbpPlus, IsDeterministic) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, -0.05, 0.0, 0.03, 0.06, 0.6f);
+  AddMetricBox(depth, 0.06, 0.03, 0.04, 0.05, 0.6f);
+  const PlanResult a = Plan(Input(depth), PlusOptions());
+  const PlanResult b = Plan(Input(depth), PlusOptions());
+  ASSERT_EQ(a.grasps.size(), b.grasps.size());
+  for (std::size_t i = 0; i < a.grasps.size(); ++i) {
+    EXPECT_EQ(a.grasps[i].p_CG, b.grasps[i].p_CG);
+    EXPECT_EQ(a.grasps[i].angle_deg, b.grasps[i].angle_deg);
+    EXPECT_EQ(a.grasps[i].score, b.grasps[i].score);
+  }
+}
+
+TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
+  PlannerOptions o;
+  o.method = Method::kDbpPlus;
+  o.footprint.stroke_m = 0.1;
+  o.footprint.finger_thickness_m = 0.012;
+  o.footprint.palm_length_m = 0.13;
+  o.footprint.rim_depth_m = 0.59;
+  o.footprint.palm_clearance_m = 0.004;
+  o.plus.top_radius_m = 0.025;
+  o.plus.max_tops = 7;
+  o.plus.max_scene_tops = 9;
+  o.plus.offset_m = 0.0;
+  o.plus.min_grip_m = 0.02;
+  o.plus.min_extent_m = 0.01;
+  o.plus.grip_weight = 1.5;
+  o.plus.cost_cap = 3.0;
+  const PlannerOptions back = ParsePlannerConfig(ToYaml(o), "round-trip");
+  EXPECT_EQ(back.method, Method::kDbpPlus);
+  EXPECT_EQ(back.footprint.stroke_m, 0.1);
+  EXPECT_EQ(back.footprint.finger_thickness_m, 0.012);
+  EXPECT_EQ(back.footprint.palm_length_m, 0.13);
+  EXPECT_EQ(back.footprint.rim_depth_m, 0.59);
+  EXPECT_EQ(back.footprint.palm_clearance_m, 0.004);
+  EXPECT_EQ(back.plus.top_radius_m, 0.025);
+  EXPECT_EQ(back.plus.max_tops, 7);
+  EXPECT_EQ(back.plus.max_scene_tops, 9);
+  EXPECT_EQ(back.plus.offset_m, 0.0);
+  EXPECT_EQ(back.plus.min_grip_m, 0.02);
+  EXPECT_EQ(back.plus.min_extent_m, 0.01);
+  EXPECT_EQ(back.plus.grip_weight, 1.5);
+  EXPECT_EQ(back.plus.cost_cap, 3.0);
+  EXPECT_EQ(ParsePlannerConfig("method: dbp+\n", "t").method, Method::kDbpPlus);
+  std::string m = Thrown([] { ParsePlannerConfig("footprint: {palm_width_m: abc}\n", "t.yaml"); });
+  EXPECT_NE(m.find("footprint.palm_width_m"), std::string::npos) << m;
+  m = Thrown([] { ParsePlannerConfig("footprint: {finger_thickness_m: 0.1}\n", "t.yaml"); });
+  EXPECT_NE(m.find("footprint.finger_thickness_m"), std::string::npos) << m;
+  m = Thrown([] { ParsePlannerConfig("dbp_plus: {max_topz: 3}\n", "t.yaml"); });
+  EXPECT_NE(m.find("unknown key"), std::string::npos) << m;
+
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, 0.0, 0.0, 0.03, 0.06, 0.6f);
+  const PlanResult r = Plan(Input(depth), PlusOptions());
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+  const nlohmann::json j = ToJson(r, Method::kDbpPlus);
+  EXPECT_EQ(j["method"], "dbp+");
+  const PlanResult read = PlanResultFromJson(j);
+  ASSERT_EQ(read.grasps.size(), r.grasps.size());
+  EXPECT_NEAR((read.grasps[0].p_CG - r.grasps[0].p_CG).norm(), 0.0, 1e-12);
+  EXPECT_EQ(read.grasps[0].width_m, r.grasps[0].width_m);
+}
+
+}  // namespace
+}  // namespace dbp
