@@ -63,6 +63,32 @@ void BM_PlanSimAdapted(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanSimAdapted)->Unit(benchmark::kMillisecond);
 
+// DBP+ (Method::kDbpPlus), target <= 5 ms median on one core (issue 10): with the paper's
+// options, and with the four options of the simulation's sweeps (fixtures/planners/*.yaml).
+void BM_PlanDbpPlus(benchmark::State& state, bool sim_options) {
+  cv::setNumThreads(1);
+  std::vector<PlanInput> frames;
+  for (int i = 0; i < 8; ++i) frames.push_back(Frame(i));
+  PlannerOptions options;
+  options.method = Method::kDbpPlus;
+  if (sim_options) {
+    options.regions.top_band_m = 0.04;
+    options.evaluator.c_fraction = 0.6;
+    options.reach.max_grip_depth_m = 0.045;
+    options.modifier.skip_too_wide = true;
+  }
+  size_t i = 0, grasps = 0;
+  for (auto _ : state) {
+    const PlanResult r = Plan(frames[i++ % frames.size()], options);
+    grasps += r.grasps.size();
+    benchmark::DoNotOptimize(r.grasps.data());
+  }
+  state.counters["grasps"] =
+      benchmark::Counter(static_cast<double>(grasps) / static_cast<double>(state.iterations()));
+}
+BENCHMARK_CAPTURE(BM_PlanDbpPlus, paper_options, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PlanDbpPlus, sim_options, true)->Unit(benchmark::kMillisecond);
+
 // The DBP plan with the GMM fitted in kWeighted1d mode, and with each EM kernel (all give the
 // same plan; docs/performance.md). An unsupported kernel is skipped.
 void BM_PlanWeighted1d(benchmark::State& state) {
