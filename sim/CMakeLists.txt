@@ -19,6 +19,9 @@ add_library(dbpsim
   src/planner_gripper.cpp
   src/external.cpp
   src/experiment.cpp
+  src/records.cpp
+  src/summary.cpp
+  src/sweep_files.cpp
   src/plots.cpp
 )
 add_library(dbp::sim ALIAS dbpsim)
