@@ -27,13 +27,19 @@ namespace {
 // about 40 attempts or more for every method (a round of the bin or the cosmetics lasts 5-7
 // attempts in the full sweep, one of table-20 13-19).
 constexpr uint64_t kFirstSeed = 101;
-uint64_t SeedCount(const std::string& scenario) { return scenario == "table-20" ? 3 : 8; }
+uint64_t SeedCount(const std::string& scenario, const std::string& method) {
+  if (scenario == "table-20") return 3;
+  // With failure memory the oracle's pile rounds last 20-22 attempts (full sweep), and its
+  // attempts cost about a second: two seeds give the 40 attempts of the margin.
+  return method == "oracle" ? 2 : 8;
+}
 
 struct Case {
   std::string scenario;
   std::string method;
   double full_gsr_low;  ///< lower end of the full sweep's 95 % GSR interval (docs/results.md)
   double full_dr;       ///< the full sweep's DR
+  bool failure_memory = false;  ///< the full sweep's --failure-memory
   double MinGsr() const { return std::floor(100.0 * (full_gsr_low - 0.15)) / 100.0; }
   double MinDr() const { return std::floor(100.0 * (0.5 * full_dr)) / 100.0; }
 };
@@ -61,6 +67,11 @@ const std::vector<Case>& Cases() {
       {"cosmetics", "dbp", 0.276, 0.039},  // 94 / 287 = 32.8 % (27.6-38.4 %)
       {"cosmetics", "pca", 0.261, 0.030},  // 70 / 219 = 32.0 % (26.1-38.4 %)
       {"cosmetics", "random", 0.274, 0.036},  // 86 / 262 = 32.8 % (27.4-38.7 %)
+      // The world's ceiling (oracle.h), with failure memory: a change of the world that drops
+      // the oracle below its floor fails here.
+      {"table-20", "oracle", 0.821, 0.920, true},   // 736 / 869 = 84.7 % (82.1-86.9 %)
+      {"bin-45", "oracle", 0.507, 0.238, true},     // 427 / 788 = 54.2 % (50.7-57.6 %)
+      {"cosmetics", "oracle", 0.682, 0.266, true},  // 639 / 897 = 71.2 % (68.2-74.1 %)
   };
   return cases;
 }
@@ -94,11 +105,13 @@ struct Rates {
   int64_t attempts = 0;
 };
 
-Rates Measure(const std::string& scenario, const std::string& method, bool image_centre) {
+Rates Measure(const std::string& scenario, const std::string& method, bool image_centre,
+              bool failure_memory = false) {
   SweepOptions o;
   o.scenario = scenario;
   o.methods = {method};
-  o.seeds = {kFirstSeed, kFirstSeed + SeedCount(scenario) - 1};
+  o.failure_memory = failure_memory;
+  o.seeds = {kFirstSeed, kFirstSeed + SeedCount(scenario, method) - 1};
   SweepPlan plan = PrepareSweep(o);
   if (image_centre) {
     for (SweepPlan::Cell& cell : plan.cells) cell.round.plan_function = ImageCentre;
@@ -116,7 +129,7 @@ class SuccessThreshold : public ::testing::TestWithParam<Case> {};
 TEST_P(SuccessThreshold, MeetsTheGsrAndDrOfTheFullSweep) {
   const Case& c = GetParam();
   ASSERT_GT(c.full_gsr_low, 0.0) << "no full-sweep numbers for " << c.scenario << "/" << c.method;
-  const Rates r = Measure(c.scenario, c.method, false);
+  const Rates r = Measure(c.scenario, c.method, false, c.failure_memory);
   ASSERT_GT(r.attempts, 0);
   std::cout << c.scenario << "/" << c.method << ": GSR " << r.gsr << " (threshold " << c.MinGsr()
             << "), DR " << r.dr << " (threshold " << c.MinDr() << ") over " << r.attempts
