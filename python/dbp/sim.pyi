@@ -145,6 +145,8 @@ class RoundOptions:
     noise: str
     max_attempts: int
     max_consecutive_failures: int
+    failure_memory: bool
+    avoid_radius_m: float
     use_background: bool
     rebuild_before_trial: bool
     def __init__(self, **fields: Any) -> None: ...
@@ -198,6 +200,8 @@ class SweepOptions:
     config_path: str
     max_attempts: int
     max_consecutive_failures: int
+    failure_memory: bool
+    avoid_radius_m: float
     external_timeout_s: float
     descent: str
     push_force_limit_n: float

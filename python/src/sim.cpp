@@ -428,6 +428,9 @@ void BindRounds(py::module_& m) {
           "depth noise: 'none' or stages joined by '+' (gaussian, gamma, dropout, quantise)")
       .Field("max_attempts", &RoundOptions::max_attempts, "[1, 100000]")
       .Field("max_consecutive_failures", &RoundOptions::max_consecutive_failures, "[1, 100000]")
+      .Field("failure_memory", &RoundOptions::failure_memory,
+             "keep the next plans away from failed grasp points until a success")
+      .Field("avoid_radius_m", &RoundOptions::avoid_radius_m, "radius of a failed place [m]")
       .Field("use_background", &RoundOptions::use_background, "give the planner the empty bin")
       .Field("rebuild_before_trial", &RoundOptions::rebuild_before_trial, "fresh solver per trial")
       .Finish(&CallValidate<RoundOptions>, /*comparable=*/false);
@@ -524,6 +527,8 @@ void BindSweeps(py::module_& m) {
       .Field("config_path", &SweepOptions::config_path, "planner YAML ('' = the scenario's)")
       .Field("max_attempts", &SweepOptions::max_attempts, "per round")
       .Field("max_consecutive_failures", &SweepOptions::max_consecutive_failures, "per round")
+      .Field("failure_memory", &SweepOptions::failure_memory, "RoundOptions.failure_memory")
+      .Field("avoid_radius_m", &SweepOptions::avoid_radius_m, "RoundOptions.avoid_radius_m [m]")
       .Property(
           "external_timeout_s", [](const SweepOptions& o) { return o.external.timeout_s; },
           [](SweepOptions& o, double t) { o.external.timeout_s = t; },

@@ -163,5 +163,7 @@ def test_sweep_option_errors():
         dbp.sim.sweep(methods=["pca"], planners={"pca": nearest_point_planner})
     with pytest.raises(ValueError, match=r"round.max_attempts|max_attempts"):
         dbp.sim.RoundOptions(max_attempts=0)
+    with pytest.raises(ValueError, match=r"round.avoid_radius_m"):
+        dbp.sim.RoundOptions(failure_memory=True, avoid_radius_m=0.0)
     with pytest.raises(ValueError, match=r"trial.on_descent_contact.*nope"):
         dbp.sim.TrialOptions(on_descent_contact="nope")
