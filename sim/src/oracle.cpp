@@ -191,31 +191,64 @@ Oracle::Oracle(const Scene& scene, GripperModel gripper, const OracleOptions& op
   }
 }
 
-std::vector<OracleCandidate> Oracle::Candidates(const World& world, int id) const {
+Oracle::Posed Oracle::Pose(const World& world, int id) const {
   const Mesh& mesh = meshes_.at(id - 1);
   const Eigen::Isometry3d X_WO = world.ObjectPose(id);
-  std::vector<Eigen::Vector3d> v(mesh.vertices.size());
-  for (std::size_t i = 0; i < v.size(); ++i) v[i] = X_WO * mesh.vertices[i];
-  std::vector<Eigen::Vector3d> normals(mesh.triangles.size());
-  for (std::size_t t = 0; t < normals.size(); ++t) {
+  Posed o;
+  o.triangles = &mesh.triangles;
+  o.vertices.resize(mesh.vertices.size());
+  for (std::size_t i = 0; i < o.vertices.size(); ++i) o.vertices[i] = X_WO * mesh.vertices[i];
+  o.normals.resize(mesh.triangles.size());
+  for (std::size_t t = 0; t < o.normals.size(); ++t) {
     const Eigen::Vector3i& tri = mesh.triangles[t];
-    normals[t] = (v[tri[1]] - v[tri[0]]).cross(v[tri[2]] - v[tri[0]]).normalized();
+    const std::vector<Eigen::Vector3d>& v = o.vertices;
+    o.normals[t] = (v[tri[1]] - v[tri[0]]).cross(v[tri[2]] - v[tri[0]]).normalized();
   }
-  double top = -1e30, bottom = 1e30;
-  for (const Eigen::Vector3d& p : v) {
-    top = std::max(top, p.z());
-    bottom = std::min(bottom, p.z());
+  o.top = -1e30;
+  o.bottom = 1e30;
+  for (const Eigen::Vector3d& p : o.vertices) {
+    o.top = std::max(o.top, p.z());
+    o.bottom = std::min(o.bottom, p.z());
   }
-  const btRigidBody* body = world.object_body(id);
-  Eigen::Vector2d com = X_WO.translation().head<2>();
-  if (body) {
+  o.com = X_WO.translation().head<2>();
+  if (const btRigidBody* body = world.object_body(id)) {
     const btVector3 c = body->getCenterOfMassPosition();
-    com = Eigen::Vector2d(c.x(), c.y());
+    o.com = Eigen::Vector2d(c.x(), c.y());
   }
-  // The pads span the finger length below the palm; the palm cannot go below the object's top.
-  const double z_lo = std::max(bottom, top - gripper_.FingerLengthBelowPalm());
+  return o;
+}
+
+double Oracle::PadWidth() const {
   double pad_width = 0.0;
   for (const GripperBox& b : gripper_.left.boxes) pad_width = std::max(pad_width, b.size_m.y());
+  return pad_width;
+}
+
+double Oracle::NormalAngleAt(const Posed& o, const OracleCandidate& c, double tip_z) const {
+  const Eigen::Vector3d d(std::cos(c.yaw_rad), std::sin(c.yaw_rad), 0.0);
+  const Eigen::Vector3d e(-std::sin(c.yaw_rad), std::cos(c.yaw_rad), 0.0);
+  const double z_lo = std::max(o.bottom, tip_z);
+  const double z_hi = std::min(o.top, tip_z + gripper_.FingerLengthBelowPalm());
+  if (!(z_lo < z_hi)) return M_PI;
+  const double half_band = 0.5 * PadWidth() + options_.clearance_m;
+  const BandExtent ext = ExtentInBand(o.vertices, *o.triangles, o.normals, d, e,
+                                      e.head<2>().dot(c.centre_xy), half_band, z_lo, z_hi);
+  if (!ext.hit) return M_PI;
+  return std::acos(std::clamp(std::min(ext.cos_lo, ext.cos_hi), -1.0, 1.0));
+}
+
+std::vector<OracleCandidate> Oracle::Candidates(const World& world, int id) const {
+  return Candidates(Pose(world, id), id);
+}
+
+std::vector<OracleCandidate> Oracle::Candidates(const Posed& o, int id) const {
+  const std::vector<Eigen::Vector3d>& v = o.vertices;
+  const std::vector<Eigen::Vector3d>& normals = o.normals;
+  const double top = o.top, bottom = o.bottom;
+  const Eigen::Vector2d com = o.com;
+  // The pads span the finger length below the palm; the palm cannot go below the object's top.
+  const double z_lo = std::max(bottom, top - gripper_.FingerLengthBelowPalm());
+  const double pad_width = PadWidth();
   const double half_band = 0.5 * pad_width + options_.clearance_m;
   const double stroke = gripper_.MaxOpening();
   const double mu = options_.pad_friction * scene_.objects[id - 1].friction;
@@ -230,7 +263,7 @@ std::vector<OracleCandidate> Oracle::Candidates(const World& world, int id) cons
     for (int j = -options_.offset_count; j <= options_.offset_count; ++j) {
       const Eigen::Vector2d line = com + j * options_.offset_step_m * e.head<2>();
       const double e0 = e.head<2>().dot(line);
-      const BandExtent ext = ExtentInBand(v, mesh.triangles, normals, d, e, e0, half_band, z_lo, top);
+      const BandExtent ext = ExtentInBand(v, *o.triangles, normals, d, e, e0, half_band, z_lo, top);
       if (!ext.hit) continue;
       OracleCandidate c;
       c.object_id = id;
@@ -322,7 +355,10 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
   for (const Visible& obj : visible) {
     const double required =
         std::min(options_.min_grip_depth_m, 0.6 * (obj.top - obj.bottom));
-    const std::vector<OracleCandidate> candidates = Candidates(world, obj.id);
+    const Posed posed = Pose(world, obj.id);
+    const std::vector<OracleCandidate> candidates = Candidates(posed, obj.id);
+    const double cone =
+        std::atan(options_.pad_friction * scene_.objects[obj.id - 1].friction);
     counts_.candidates += static_cast<int>(candidates.size());
     for (const OracleCandidate& c : candidates) {
       if (c.extent_m + 2.0 * options_.min_opening_margin_m > gripper_.MaxOpening()) {
@@ -353,13 +389,21 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
         ++counts_.avoided;
         continue;
       }
-      const Found f{c, reach};
-      if (c.antipodal) {
-        chosen = f;
-      } else if (!fallback) {
-        fallback = f;
+      // The pads meet the object only between the reached finger tips and the object's top: a
+      // round object gripped above its widest part has normals tilted down and is squeezed out.
+      OracleCandidate at = c;
+      at.normal_angle_rad = NormalAngleAt(posed, c, reach);
+      at.antipodal = c.antipodal && at.normal_angle_rad <= cone;
+      if (at.antipodal) {
+        chosen = Found{at, reach};
+        break;
       }
-      break;  // the object's first collision-free candidate is its grasp
+      if (c.antipodal) ++counts_.shallow;
+      // Without an antipodal grasp anywhere, the one closest to it at its reach.
+      if (!fallback || at.normal_angle_rad < fallback->c.normal_angle_rad) {
+        fallback = Found{at, reach};
+      }
+      if (!c.antipodal) break;  // the object's first collision-free non-antipodal candidate
     }
     if (chosen) break;
   }

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "dbp/sim/catalogue.h"
 #include "dbp/sim/round.h"
 #include "dbp/sim/trial.h"
 
@@ -34,6 +35,7 @@ ObjectType Box(const std::string& name, const Eigen::Vector3d& size, double mass
 struct Placed {
   ObjectType type;
   Eigen::Vector2d xy;
+  bool lying = false;  // turned 90 degrees about x: a cylinder's axis along y
 };
 std::unique_ptr<World> Table(const std::vector<Placed>& objects) {
   Scene s;
@@ -44,8 +46,10 @@ std::unique_ptr<World> Table(const std::vector<Placed>& objects) {
   auto world = std::make_unique<World>(s);
   for (std::size_t i = 0; i < objects.size(); ++i) {
     Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    const Eigen::Vector3d size = objects[i].type.parts[0].size_m;
+    if (objects[i].lying) X.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
     X.translation() = Eigen::Vector3d(objects[i].xy.x(), objects[i].xy.y(),
-                                      0.5 * objects[i].type.parts[0].size_m.z());
+                                      0.5 * (objects[i].lying ? size.y() : size.z()) + 1e-4);
     world->PlaceObject(static_cast<int>(i) + 1, X);
   }
   world->Settle();
@@ -128,6 +132,54 @@ TEST(Oracle, RefusesADescentThatPutsThePalmOnATallNeighbour) {
   const TrialResult t = RunTrial(world->dynamics_world(), Model(), g, abort);
   EXPECT_FALSE(t.descent_blocked) << t.reason;
   EXPECT_EQ(t.outcome, TrialOutcome::kSuccess) << t.reason;
+}
+
+// A soup can lying in a trough between two bricks whose tops are 17 mm above its axis: across the can
+// the fingers stop on the bricks, above the can's widest part, where its surface faces up and
+// would squeeze out of the pads (along the can is wider than the stroke). The can is the highest
+// object, but the oracle grasps a brick, whose sides the pads meet square.
+TEST(Oracle, DoesNotGripARoundObjectAboveItsWidestPart) {
+  ObjectType can = FindCatalogueType("tomato_soup_can");  // 66 x 101 mm
+  const double r = 0.5 * can.parts[0].size_m.x();
+  const ObjectType brick = Box("brick", {0.04, 0.06, 0.05}, 0.2);
+  auto world = Table({{can, {0.0, 0.0}, true},
+                      {brick, {-(r + 0.021), 0.0}},
+                      {brick, {r + 0.021, 0.0}}});
+  ASSERT_GT(world->ObjectPose(1).translation().z(), 0.03);  // still lying in the trough
+  // Pads 10 mm below the can's top suffice, so that the fingers stopped on the bricks (tips near
+  // 52 mm, the can's axis at 33 mm) are not simply too shallow.
+  OracleOptions options;
+  options.min_grip_depth_m = 0.01;
+  Oracle oracle(world->scene(), Model(), options);
+  const PlanResult plan = oracle.Plan(*world, Input(*world));
+  ASSERT_EQ(plan.status, PlanStatus::kOk) << plan.message;
+  EXPECT_NE(plan.grasps[0].cluster_id, 1);
+  EXPECT_GT(oracle.counts().shallow, 0);
+  world->Rebuild();
+  const TrialResult t =
+      RunTrial(world->dynamics_world(), Model(), ToWorldGrasp(plan.grasps[0], world->scene().camera.X_WC));
+  EXPECT_EQ(t.outcome, TrialOutcome::kSuccess) << t.reason;
+}
+
+// The catalogue's lightest objects alone on the table under the full 60 N squeeze: lifted, with
+// the pads on their surface (within 1 mm of their width). At the World's 1/240 s step in the
+// trial the pads sank 3 mm into the cube and the cup and the sponge were squeezed out.
+TEST(Oracle, TheLightestObjectsAreHeldWithThePadsOnTheirSurface) {
+  for (const char* name : {"cup", "colored_wood_block", "sponge"}) {
+    SCOPED_TRACE(name);
+    const ObjectType type = FindCatalogueType(name);
+    ASSERT_LT(type.mass_kg, 0.015);
+    auto world = Table({{type, {0.0, 0.0}}});
+    Oracle oracle(world->scene(), Model());
+    const PlanResult plan = oracle.Plan(*world, Input(*world));
+    ASSERT_EQ(plan.status, PlanStatus::kOk) << plan.message;
+    const WorldGrasp g = ToWorldGrasp(plan.grasps[0], world->scene().camera.X_WC);
+    world->Rebuild();
+    const TrialResult t = RunTrial(world->dynamics_world(), Model(), g);
+    EXPECT_EQ(t.outcome, TrialOutcome::kSuccess) << t.reason;
+    const double across = std::min(type.parts[0].size_m.x(), type.parts[0].size_m.y());
+    EXPECT_NEAR(t.gap_at_end_m, across, 1e-3);
+  }
 }
 
 TEST(Oracle, HonoursThePlacesToAvoid) {

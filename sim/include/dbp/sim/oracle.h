@@ -13,9 +13,12 @@
 // convexSweepTest, and the reach is as deep as the sweep lets every part go. Grasps whose two pad
 // contacts are antipodal (both surface normals within the friction cone of the closing line) come
 // first, then the lowest cost: normals best opposed, centre closest to the centre of mass, and the
-// narrowest cross-section (OracleCandidate::cost). The first collision-free grasp of an
-// object in that order is its grasp; the first object with an antipodal one is grasped (failing
-// that, the highest object with any collision-free grasp).
+// narrowest cross-section (OracleCandidate::cost). A collision-free candidate stays antipodal only
+// if the pads, between the finger tips the sweep reached and the object's top, still meet surfaces
+// within the cone (a round object gripped above its widest part is squeezed out). The object's
+// first candidate in that order that is antipodal at its reach is its grasp; the first object
+// with one is grasped (failing that, of the collision-free grasps tried, the one whose pads meet
+// the best opposed normals at its reach).
 //
 // Frames and units as in world.h and trial.h (W: z up, floor at z = 0; TCP frame T: x_T closing,
 // z_T approach). The result is a dbp::PlanResult in the camera frame, like every planner's, so it
@@ -70,8 +73,11 @@ struct OracleOptions {
   /// The trial's start above the highest point of the scene [m] (TrialOptions::
   /// start_clearance_m), where the sweeps start, in [0.001, 1]. Default 0.03.
   double start_clearance_m = 0.03;
-  /// Surface tolerance of the objects' tessellations [m], in [1e-4, 0.005]. Default 1 mm.
-  double mesh_error_m = 0.001;
+  /// Surface tolerance of the objects' tessellations [m], in [1e-4, 0.005]. Default 0.25 mm: a
+  /// 66 mm can gets facets of about 14 degrees, so a facet's normal is within 7 degrees of the
+  /// surface's (at 1 mm, 36-degree facets made a pad contact 35 degrees up the can look 18
+  /// degrees up, inside the friction cone).
+  double mesh_error_m = 0.00025;
 
   /// Throws std::invalid_argument naming the field ("oracle.<field>") and the bad value.
   void Validate() const;
@@ -99,6 +105,9 @@ struct OracleCounts {
   int too_wide = 0;       ///< wider than the stroke allows
   int blocked = 0;        ///< the sweep stopped the fingers or the palm above the grip depth
   int avoided = 0;        ///< in a place to avoid (PlanInput::avoid)
+  /// collision-free, antipodal in the full pad band, but not between the finger tips the sweep
+  /// reached and the object's top (the fingers stop above the widest part of a round object)
+  int shallow = 0;
   int swept = 0;          ///< descents swept
 };
 
@@ -123,6 +132,20 @@ class Oracle {
     std::vector<Eigen::Vector3d> vertices;  // object frame
     std::vector<Eigen::Vector3i> triangles;
   };
+  // One object's tessellation at its current pose.
+  struct Posed {
+    std::vector<Eigen::Vector3d> vertices;  // world frame
+    std::vector<Eigen::Vector3d> normals;   // per triangle, world frame
+    const std::vector<Eigen::Vector3i>* triangles = nullptr;
+    double top = 0.0, bottom = 0.0;
+    Eigen::Vector2d com = Eigen::Vector2d::Zero();
+  };
+  Posed Pose(const World& world, int id) const;
+  std::vector<OracleCandidate> Candidates(const Posed& object, int id) const;
+  // The larger pad-contact normal deviation of `c` with the finger tips at tip_z [rad] (pi if
+  // the pads would meet nothing there).
+  double NormalAngleAt(const Posed& object, const OracleCandidate& c, double tip_z) const;
+  double PadWidth() const;
   Scene scene_;
   GripperModel gripper_;
   OracleOptions options_;
