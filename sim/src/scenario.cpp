@@ -256,7 +256,8 @@ void ReadCamera(const Reader& r, const YAML::Node& n, CameraSpec* cam) {
 
 void ReadDrop(const Reader& r, const YAML::Node& n, DropOptions* d) {
   r.Map(n, "drop",
-        {"mode", "batch_size", "drop_gap_m", "steps_between_batches", "wall_clearance_m"});
+        {"mode", "batch_size", "drop_gap_m", "steps_between_batches", "wall_clearance_m",
+         "rest_height_tolerance"});
   if (n["mode"]) {
     const std::string m = r.String(n["mode"], "drop.mode");
     if (m == "pile") {
@@ -274,6 +275,10 @@ void ReadDrop(const Reader& r, const YAML::Node& n, DropOptions* d) {
   }
   if (n["wall_clearance_m"]) {
     d->wall_clearance_m = r.Double(n["wall_clearance_m"], "drop.wall_clearance_m");
+  }
+  if (n["rest_height_tolerance"]) {
+    d->rest_height_tolerance =
+        r.Double(n["rest_height_tolerance"], "drop.rest_height_tolerance");
   }
   r.Validated([d] { d->Validate(); });
 }

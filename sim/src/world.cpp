@@ -255,9 +255,28 @@ std::vector<Eigen::Matrix3d> StableRests(const ObjectShape& shape) {
       const Eigen::Vector3d p = R * v;
       if (p.z() < low + 5e-4) support.push_back(p.head<2>());
     }
-    if (HullArea(support) < 1e-4) continue;
-    // The centre of mass over the support's bounding box, 2 mm inside it.
     const Eigen::Vector2d com = (R * shape.X_OB.translation()).head<2>();
+    if (HullArea(support) < 1e-4) {
+      // A line of support at least 1 cm long (a can or a marker on its side) holds when the
+      // centre of mass is over it, 2 mm inside its ends and within 1 mm of it.
+      Eigen::Vector2d a = support.empty() ? Eigen::Vector2d::Zero() : support.front(), b = a;
+      for (const auto& p : support) {
+        for (const auto& q : support) {
+          if ((p - q).norm() > (a - b).norm()) {
+            a = p;
+            b = q;
+          }
+        }
+      }
+      const double length = (b - a).norm();
+      if (length < 0.01) continue;
+      const Eigen::Vector2d u = (b - a) / length;
+      const double along = u.dot(com - a);
+      const double across = std::abs(u.x() * (com - a).y() - u.y() * (com - a).x());
+      if (along > 0.002 && along < length - 0.002 && across < 0.001) stable.push_back(R);
+      continue;
+    }
+    // The centre of mass over the support's bounding box, 2 mm inside it.
     Eigen::AlignedBox2d sb;
     for (const auto& p : support) sb.extend(p);
     if ((com.array() > sb.min().array() + 0.002).all() &&
@@ -379,6 +398,7 @@ void DropOptions::Validate() const {
   CheckRange("drop.drop_gap_m", drop_gap_m, 0.0, 2.0);
   CheckIntRange("drop.steps_between_batches", steps_between_batches, 0, 100000);
   CheckRange("drop.wall_clearance_m", wall_clearance_m, 0.0, 1.0);
+  CheckRange("drop.rest_height_tolerance", rest_height_tolerance, 0.0, 100.0);
 }
 
 void Scene::Validate() const {
@@ -660,7 +680,21 @@ PopulateReport World::Populate(uint64_t seed) {
     std::vector<Item> items;
     for (int id : pending) {
       const ObjectShape& shape = *m.shapes[id - 1];
-      const std::vector<Eigen::Matrix3d> rests = StableRests(shape);
+      const std::vector<Eigen::Matrix3d> stable = StableRests(shape);
+      // The centre of mass's height above the floor in each rest; the low ones are kept.
+      std::vector<double> heights;
+      for (const Eigen::Matrix3d& R : stable) {
+        double low = 1e9;
+        for (const auto& v : shape.vertices_O) low = std::min(low, (R * v).z());
+        heights.push_back((R * shape.X_OB.translation()).z() - low);
+      }
+      const double lowest = *std::min_element(heights.begin(), heights.end());
+      std::vector<Eigen::Matrix3d> rests;
+      for (std::size_t i = 0; i < stable.size(); ++i) {
+        if (heights[i] <= lowest * (1.0 + drop.rest_height_tolerance) + 1e-9) {
+          rests.push_back(stable[i]);
+        }
+      }
       Item item{id, rests[std::min(rests.size() - 1,
                                    static_cast<size_t>(Uniform(rng) * rests.size()))],
                 Eigen::AlignedBox3d()};

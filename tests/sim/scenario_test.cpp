@@ -158,9 +158,44 @@ TEST(ScenarioTest, BadFilesNameTheKeyAndTheValue) {
                        "settle.timeout_s = 'abc' is not a finite number");
   EXPECT_THROWS_NAMING(ParseScenario(ok + "drop: {mode: rain}\n", "s.yaml", "."),
                        "drop.mode = 'rain'");
+  EXPECT_THROWS_NAMING(ParseScenario(ok + "drop: {rest_height_tolerance: -1}\n", "s.yaml", "."),
+                       "drop.rest_height_tolerance");
   EXPECT_THROWS_NAMING(ParseScenario("objects: [{type: apple]\n", "s.yaml", "."), "not valid YAML");
   EXPECT_THROWS_NAMING(LoadScenario("bin-46"), "unknown built-in scenario 'bin-46'");
   EXPECT_THROWS_NAMING(LoadScenario("/nonexistent/x.yaml"), "/nonexistent/x.yaml: cannot open");
+}
+
+// The paper's 2D clutter is one layer of objects lying on the table: the long cans and the
+// screwdriver lie on their sides and the sponge lies flat; every stable rest (tolerance 100), as
+// before the option, stands some of them on end.
+TEST(ScenarioTest, TheTableLayerLaysLongObjectsDown) {
+  const Scenario table = LoadScenario("table-20");
+  EXPECT_DOUBLE_EQ(table.drop.rest_height_tolerance, 0.1);
+  const auto standing = [&](double tolerance) {
+    int up = 0, seen = 0;
+    for (uint64_t seed = 1; seed <= 5; ++seed) {
+      Scene scene = BuildScene(table, seed);
+      scene.drop.rest_height_tolerance = tolerance;
+      World world(scene);
+      world.Populate(seed);
+      for (int id = 1; id <= static_cast<int>(scene.objects.size()); ++id) {
+        const std::string& name = scene.objects[id - 1].name;
+        if (!world.IsPresent(id)) continue;
+        // The shape's z axis: the cylinders' axis and the sponge's thickness.
+        const double up_z = std::abs(world.ObjectPose(id).linear()(2, 2));
+        if (name == "chips_can" || name == "tomato_soup_can" || name == "flat_screwdriver" ||
+            name == "large_marker") {
+          ++seen;
+          if (up_z > 0.9) ++up;
+        }
+        if (name == "sponge" && tolerance < 1.0) EXPECT_GT(up_z, 0.9) << "seed " << seed;
+      }
+    }
+    EXPECT_GT(seen, 10);
+    return up;
+  };
+  EXPECT_EQ(standing(0.1), 0);
+  EXPECT_GT(standing(100.0), 3);
 }
 
 TEST(ScenarioTest, FileMayNameCatalogueTypesAndObjMeshes) {

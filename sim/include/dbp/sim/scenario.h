@@ -16,7 +16,7 @@
 //            fx: 615, fy: 615, cx: 319.5, cy: 239.5, width: 640, height: 480,
 //            max_range_m: 10, mask_shrink_m: 0.005}
 //   drop: {mode: pile, batch_size: 8, drop_gap_m: 0.02, steps_between_batches: 90,
-//          wall_clearance_m: 0.01}
+//          wall_clearance_m: 0.01, rest_height_tolerance: 0.1}   # the last for mode layer
 //   settle: {max_linear_speed_mps: 0.01, max_angular_speed_radps: 0.1, quiet_steps: 12,
 //            timeout_s: 10, escape_margin_m: 0}
 //   physics: {solver_iterations: 50, margin_m: 0.001}

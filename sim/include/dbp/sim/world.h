@@ -130,6 +130,12 @@ struct DropOptions {
   int steps_between_batches = 90;
   /// Objects are released this far inside the walls [m], in [0, 1]. Default 0.01.
   double wall_clearance_m = 0.01;
+  /// Layer: each object takes one of its stable rests (at random) whose centre of mass lies at
+  /// most this fraction higher above the floor than in its lowest rest, in [0, 100]. Default 0.1:
+  /// objects lie as a hand puts them down in one layer (the paper's Fig. 8b: the chips can and
+  /// the screwdriver on their sides, the sponge flat; a cup may stand or lie). A large value (100)
+  /// takes any stable rest, the scenes before this option (a 250 mm can standing on end).
+  double rest_height_tolerance = 0.1;
 
   /// Throws std::invalid_argument naming the field ("drop.<field>") and the bad value.
   void Validate() const;
