@@ -30,12 +30,12 @@ double MsSince(Clock::time_point start) {
 }
 
 // Why a candidate was dropped (the no_grasp message counts them).
-enum Blocked { kNoObject, kTooWide, kFinger, kPalm, kAvoided, kNumBlocked };
+enum Blocked { kNoObject, kTooWide, kFinger, kPalm, kAvoided, kOutside, kNumBlocked };
 
 // The object along one closing line: its run of pixels from the centre out to where the surface
 // drops edge_drop below its top, on both sides.
 struct Run {
-  int blocked = -1;                 // -1: found; else kNoObject or kTooWide
+  int blocked = -1;                 // -1: found; else kNoObject, kTooWide or kOutside
   double top_m = kInf;              // smallest obstacle depth along the run
   cv::Point2d lo_m, hi_m;           // lateral positions of the run's two end pixels
 };
@@ -45,7 +45,11 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
   Run run;
   const cv::Mat& depth = map.depth_m;
   const int cu = static_cast<int>(std::lround(c.x)), cv_ = static_cast<int>(std::lround(c.y));
-  if (cu < 0 || cv_ < 0 || cu >= depth.cols || cv_ >= depth.rows || !map.known.at<uint8_t>(cv_, cu)) {
+  if (cu < 0 || cv_ < 0 || cu >= depth.cols || cv_ >= depth.rows || !map.inside.at<uint8_t>(cv_, cu)) {
+    run.blocked = kOutside;
+    return run;
+  }
+  if (!map.known.at<uint8_t>(cv_, cu)) {
     run.blocked = kNoObject;
     return run;
   }
@@ -372,7 +376,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const double margin = options.modifier.margin_m;
   const double need_extra = fixed > 0.0 ? 0.0 : margin;
   const double max_grip = options.reach.max_grip_depth_m;
-  int blocked[kNumBlocked] = {0, 0, 0, 0, 0};
+  int blocked[kNumBlocked] = {};
   int num_candidates = 0, clusters_with_grasp = 0, clusters_examined = 0;
   std::vector<Option> chosen;
   for (const int gi : order) {
@@ -500,14 +504,16 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   if (chosen.empty()) {
     std::ostringstream os;
     os << "no DBP+ candidate of the " << clusters_examined
-       << " clusters and scene tops examined clears: of "
-       << num_candidates << " candidates, " << blocked[kFinger]
+       << " clusters and scene tops examined clears: of " << num_candidates << " candidates, "
+       << blocked[kFinger]
        << " were blocked under a finger (a surface less than footprint.finger_clearance_m = "
        << fo.finger_clearance_m << " m below the tips at dbp_plus.min_grip_m = " << po.min_grip_m
-       << " m of grip), " << blocked[kPalm] << " under the palm, " << blocked[kTooWide]
+       << " m of grip), " << blocked[kPalm] << " under the palm, " << blocked[kOutside]
+       << " had their centre outside the workspace, " << blocked[kTooWide]
        << " were wider than the opening or had no edge in the image, " << blocked[kNoObject]
-       << " had no object (or one narrower than dbp_plus.min_extent_m) under the centre, " << blocked[kAvoided] << " lay in one of the "
-       << input.avoid.size() << " places to avoid";
+       << " had no object (or one narrower than dbp_plus.min_extent_m) under the centre, "
+       << blocked[kAvoided] << " lay in one of the " << input.avoid.size()
+       << " places to avoid";
     result.status = PlanStatus::kNoGrasp;
     result.message = os.str();
     result.grasps.clear();

@@ -108,6 +108,7 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
 
   map.depth_m.create(height, width, CV_32FC1);
   map.known.create(height, width, CV_8UC1);
+  map.inside.create(height, width, CV_8UC1);
   const int cw = (width + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
   const int ch = (height + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
   map.lateral_m.create(height, width, CV_32FC1);
@@ -121,6 +122,7 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
     const float* in = depth_m.ptr<float>(v);
     float* out = map.depth_m.ptr<float>(v);
     uint8_t* known = map.known.ptr<uint8_t>(v);
+    uint8_t* inside = map.inside.ptr<uint8_t>(v);
     float* lateral = map.lateral_m.ptr<float>(v);
     float* coarse = map.coarse_m.ptr<float>(v / ObstacleMap::kCell);
     cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / ObstacleMap::kCell);
@@ -132,10 +134,11 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
       const float d = in[u];
       float o;
       uint8_t k = 0;
+      inside[u] = whole_image || (row_inside && workspace.Contains(u, v));
       if (!IsValidDepth(d)) {
         o = rim;
         ++map.num_no_reading;
-      } else if (whole_image || (row_inside && workspace.Contains(u, v))) {
+      } else if (inside[u]) {
         o = d;
         k = 1;
       } else {

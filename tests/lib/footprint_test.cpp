@@ -2,6 +2,7 @@
 // images built here.
 #include "dbp/footprint.h"
 
+#include <cctype>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -96,6 +97,57 @@ TEST(FootprintOptions, ImpossibleGrippersAreRefusedByNameWithTheValue) {
   EXPECT_NE(m.find("footprint.rim_depth_m"), std::string::npos) << m;
   m = message([](FootprintOptions& o) { o.finger_length_m = std::numeric_limits<double>::infinity(); });
   EXPECT_NE(m.find("footprint.finger_length_m"), std::string::npos) << m;
+}
+
+// Every size, fed NaN, a negative value or zero, is refused with its own name and the value; so
+// are the three grippers that cannot be built (a finger as thick as the stroke, a palm shorter
+// than the fully open fingers, a palm narrower than a pad) and bad clearances.
+TEST(FootprintOptions, EveryBadFieldIsNamedWithItsValue) {
+  struct Case {
+    const char* field;
+    double FootprintOptions::*member;
+    double value;
+    const char* shown;  // how the value appears in the message
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const Case cases[] = {
+      {"stroke_m", &FootprintOptions::stroke_m, nan, "nan"},
+      {"stroke_m", &FootprintOptions::stroke_m, -0.085, "-0.085"},
+      {"finger_width_m", &FootprintOptions::finger_width_m, nan, "nan"},
+      {"finger_width_m", &FootprintOptions::finger_width_m, 0.0, "got 0"},
+      {"finger_thickness_m", &FootprintOptions::finger_thickness_m, nan, "nan"},
+      {"finger_thickness_m", &FootprintOptions::finger_thickness_m, -0.01, "-0.01"},
+      {"finger_thickness_m", &FootprintOptions::finger_thickness_m, 0.085, "0.085"},  // = stroke
+      {"finger_length_m", &FootprintOptions::finger_length_m, nan, "nan"},
+      {"finger_length_m", &FootprintOptions::finger_length_m, -0.06, "-0.06"},
+      {"palm_length_m", &FootprintOptions::palm_length_m, nan, "nan"},
+      {"palm_length_m", &FootprintOptions::palm_length_m, -0.115, "-0.115"},
+      // Narrower than the open fingers: 0.085 + 2 x 0.010 = 0.105 > 0.104.
+      {"palm_length_m", &FootprintOptions::palm_length_m, 0.104, "0.104"},
+      {"palm_width_m", &FootprintOptions::palm_width_m, nan, "nan"},
+      {"palm_width_m", &FootprintOptions::palm_width_m, 0.021, "0.021"},  // < a 22 mm pad
+      {"finger_clearance_m", &FootprintOptions::finger_clearance_m, -0.001, "-0.001"},
+      {"palm_clearance_m", &FootprintOptions::palm_clearance_m, nan, "nan"},
+      {"palm_clearance_m", &FootprintOptions::palm_clearance_m, 0.2, "0.2"},
+      {"rim_depth_m", &FootprintOptions::rim_depth_m, nan, "nan"},
+  };
+  for (const Case& c : cases) {
+    FootprintOptions o;
+    o.*c.member = c.value;
+    const std::string m = Thrown([&] { o.Validate(); });
+    EXPECT_NE(m.find(std::string("footprint.") + c.field), std::string::npos) << m;
+    EXPECT_NE(m.find(c.shown), std::string::npos) << c.field << " = " << c.value << ": " << m;
+  }
+  // Through the planner too, before any pixel is read.
+  PlanInput in;
+  in.depth_m = FlatDepth(kW, kH, 0.7f);
+  in.intrinsics = TestIntrinsics(kW, kH);
+  PlannerOptions o;
+  o.method = Method::kDbpPlus;
+  o.footprint.palm_length_m = 0.1;
+  const std::string m = Thrown([&] { Plan(in, o); });
+  EXPECT_NE(m.find("footprint.palm_length_m"), std::string::npos) << m;
+  EXPECT_NE(m.find("0.1"), std::string::npos) << m;
 }
 
 TEST(ObstacleMap, NoReadingAndOutsideTheWorkspaceAreObstaclesAtTheRim) {
@@ -381,6 +433,52 @@ TEST(DbpPlus, NoGraspSaysWhatBlockedTheCandidates) {
   ASSERT_EQ(r.status, PlanStatus::kNoGrasp) << r.grasps.front().p_CG.transpose();
   EXPECT_NE(r.message.find("under the palm"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("under a finger"), std::string::npos) << r.message;
+}
+
+// The counts of a no_grasp message, by the words that follow each number.
+int CountBefore(const std::string& message, const std::string& words) {
+  const std::size_t at = message.find(words);
+  if (at == std::string::npos || at < 2) return -1;
+  std::size_t start = at - 1;  // the space before the words
+  while (start > 0 && std::isdigit(static_cast<unsigned char>(message[start - 1]))) --start;
+  return std::stoi(message.substr(start, at - 1 - start));
+}
+
+TEST(DbpPlus, NoGraspCountsEveryCandidateOnceByWhatBlockedIt) {
+  // A ring (a 100 mm square frame 20 mm wide, top 0.60 m, floor 0.70 m) and a workspace mask that
+  // is the ring itself: the cluster's centroid lies in the ring's middle, outside the workspace;
+  // the ring's own candidates are 20 mm wide and the fingers land outside the workspace, which
+  // is an obstacle at the rim (0.60 m, the ring's top): nothing clears.
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, 0.0, 0.0, 0.1, 0.1, 0.6f);
+  AddMetricBox(depth, 0.0, 0.0, 0.06, 0.06, 0.7f);
+  PlanInput in = Input(depth);
+  in.workspace.mask = cv::Mat(kH, kW, CV_8UC1);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) in.workspace.mask.at<uint8_t>(v, u) = depth.at<float>(v, u) < 0.65f;
+  }
+  PlannerOptions o = PlusOptions();
+  o.filter.keep_fraction = 1.0;
+  o.footprint.rim_depth_m = 0.6;
+  const PlanResult r = Plan(in, o);
+  ASSERT_EQ(r.status, PlanStatus::kNoGrasp) << r.grasps.front().p_CG.transpose();
+  EXPECT_TRUE(r.grasps.empty());
+  const std::string& m = r.message;
+  const int total = CountBefore(m, "candidates, ");
+  const int finger = CountBefore(m, "were blocked under a finger");
+  const int palm = CountBefore(m, "under the palm");
+  const int outside = CountBefore(m, "had their centre outside the workspace");
+  const int wide = CountBefore(m, "were wider than the opening");
+  const int none = CountBefore(m, "had no object");
+  const int avoided = CountBefore(m, "lay in one of the");
+  ASSERT_TRUE(total > 0 && finger >= 0 && palm >= 0 && outside >= 0 && wide >= 0 && none >= 0 &&
+              avoided >= 0)
+      << m;
+  EXPECT_EQ(finger + palm + outside + wide + none + avoided, total) << m;
+  // The centroid with its n angles and 3 offsets at least.
+  EXPECT_GE(outside, o.candidates.num_angles) << m;
+  EXPECT_GT(finger, 0) << m;
+  EXPECT_EQ(avoided, 0) << m;
 }
 
 TEST(DbpPlus, BadOptionsAreRefusedByName) {

@@ -74,6 +74,8 @@ struct ObstacleMap {
   /// CV_8UC1, the depth image's size: 1 where depth_m is a reading inside the workspace (a
   /// surface that may be grasped), 0 where it is an obstacle put there.
   cv::Mat known;
+  /// CV_8UC1, the depth image's size: 1 inside the workspace, 0 outside.
+  cv::Mat inside;
   /// CV_32FC1, the depth image's size: the depth at which the pixel's obstacle lies laterally,
   /// its lateral position being ((u - cx) / fx, (v - cy) / fy) times it: the reading where there
   /// is one (a wall seen outside the workspace stands where the camera saw it, and rises to the
