@@ -425,10 +425,13 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
           const cv::Point2d center = 0.5 * (run.lo_m + run.hi_m);
           const GripperRects rects = MakeGripperRects(fo, center, dir, opening);
           const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
-          // Palm: its underside (tips - finger length) stays palm_clearance above everything.
+          // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
+          // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
+          // palm while another pixel of the cell, as close, lies inside (the property test finds
+          // such palms on tall neighbours' edges).
           const double palm = MinDepthUnder(map, rects.palm, 0.0, top + fo.finger_length_m,
                                             floor_needed - fo.finger_length_m + fo.palm_clearance_m,
-                                            true);
+                                            false);
           // The object's own pixels lie under the palm; a coarse cell may miss them at the edge.
           const double palm_limit = std::min(palm, top) + fo.finger_length_m - fo.palm_clearance_m;
           if (palm_limit < floor_needed) {

@@ -351,46 +351,112 @@ TEST(DbpPlus, GraspsALoneBlockAcrossItsNarrowSideAtTheRightDepth) {
   EXPECT_EQ(ParseMethod("dbp+"), Method::kDbpPlus);
 }
 
-// The property of the issue: a grasp whose finger or palm footprint overlaps a surface above its
-// finger tips (by the clearances) is never ranked first. Random scenes of boxes of random sizes
-// and heights; every ranked-first DBP+ grasp is checked at full resolution. DBP's first grasps on
-// the same scenes are checked too, to show that the scenes do hold such collisions.
-TEST(DbpPlus, PropertyTheFirstGraspNeverOverlapsASurfaceAboveItsTips) {
-  std::mt19937_64 rng(test::TestSeed(20240610));
-  const int iterations = test::TestIterations(25);
-  int plus_planned = 0, dbp_colliding = 0;
-  for (int i = 0; i < iterations; ++i) {
-    auto u = [&] { return test::Uniform01(rng); };
-    cv::Mat depth = FlatDepth(kW, kH, 0.75f);
-    const int boxes = 3 + static_cast<int>(rng() % 8);
-    for (int b = 0; b < boxes; ++b) {
-      AddMetricBox(depth, -0.15 + 0.3 * u(), -0.1 + 0.2 * u(), 0.02 + 0.08 * u(),
-                   0.02 + 0.1 * u(), static_cast<float>(0.55 + 0.17 * u()));
+// The reference of the property test, by brute force over every pixel and written from the
+// gripper's description, not from footprint.cpp: the closest surface point (the pixel's reading,
+// back-projected with the intrinsics) under each finger's and under the palm's lateral rectangle
+// of a grasp. Every pixel of the frames below has a reading and the workspace is the whole image,
+// so the surface is exactly what the camera sees.
+struct Floors {
+  double finger_m = std::numeric_limits<double>::infinity();
+  double palm_m = std::numeric_limits<double>::infinity();
+};
+Floors BruteForceFloors(const cv::Mat& depth, const Intrinsics& k, const FootprintOptions& o,
+                        const Grasp& g) {
+  const double cx = g.p_CG.x(), cy = g.p_CG.y();
+  const double ax = std::cos(g.angle_deg * M_PI / 180.0), ay = std::sin(g.angle_deg * M_PI / 180.0);
+  const double finger_at = 0.5 * g.width_m + 0.5 * o.finger_thickness_m;  // centre, along
+  Floors f;
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      const double d = depth.at<float>(v, u);
+      const double x = (u - k.cx) / k.fx * d - cx, y = (v - k.cy) / k.fy * d - cy;
+      const double along = x * ax + y * ay, across = -x * ay + y * ax;
+      if (std::abs(across) <= 0.5 * o.finger_width_m &&
+          std::abs(std::abs(along) - finger_at) <= 0.5 * o.finger_thickness_m) {
+        f.finger_m = std::min(f.finger_m, d);
+      }
+      if (std::abs(across) <= 0.5 * o.palm_width_m && std::abs(along) <= 0.5 * o.palm_length_m) {
+        f.palm_m = std::min(f.palm_m, d);
+      }
     }
-    SCOPED_TRACE(i);
+  }
+  return f;
+}
+
+// A random pile: 3-12 boxes (rotated, 20-110 x 15-80 mm at 0.6 m) and lying cylinders (radius
+// 15-35 mm), tops between 0.52 and 0.73 m, on a floor at 0.75 m; tall neighbours beside low
+// objects are common, so descents that hit something are too.
+cv::Mat RandomPile(std::mt19937_64& rng) {
+  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * test::Uniform01(rng); };
+  cv::Mat depth = FlatDepth(kW, kH, 0.75f);
+  const int objects = 3 + static_cast<int>(rng() % 10);
+  for (int i = 0; i < objects; ++i) {
+    const double cu = uniform(140, 500), cv_ = uniform(100, 380);
+    if (rng() % 3 == 0) {
+      const double r = uniform(0.015, 0.035), axis = uniform(0.52, 0.73) + r;
+      const int half = static_cast<int>(uniform(25, 90));
+      cv::Mat cyl = FlatDepth(kW, kH, 10.0f);
+      AddLyingCylinder(cyl, std::max(0, static_cast<int>(cu) - half),
+                       std::min(kW, static_cast<int>(cu) + half), cv_, axis, r, kFx);
+      cv::min(depth, cyl, depth);
+    } else {
+      cv::Mat box = FlatDepth(kW, kH, 10.0f);
+      test::AddRotatedBoxTop(box, cu, cv_, uniform(20, 110), uniform(15, 80), uniform(0, 180),
+                             static_cast<float>(uniform(0.52, 0.73)));
+      cv::min(depth, box, depth);
+    }
+  }
+  return depth;
+}
+
+// The property of the issue: a grasp whose finger or palm footprint overlaps a surface above its
+// finger tips (by the clearances) is never ranked first; here no grasp DBP+ returns does. Each
+// is checked against the brute-force reference above. DBP's first grasps on the same scenes are
+// checked too, to show that the scenes do hold such collisions (else the property is vacuous).
+// DBP_TEST_SEED and DBP_TEST_ITERATIONS change the sweep.
+TEST(DbpPlus, PropertyNoGraspOverlapsASurfaceAboveItsTips) {
+  const uint64_t seed = test::TestSeed(20240610);
+  const int iterations = test::TestIterations(150);
+  const Intrinsics k = TestIntrinsics(kW, kH);
+  int plus_planned = 0, plus_grasps = 0, dbp_colliding = 0;
+  for (int i = 0; i < iterations; ++i) {
+    std::mt19937_64 rng(seed + static_cast<uint64_t>(i));
+    const cv::Mat depth = RandomPile(rng);
+    SCOPED_TRACE("seed " + std::to_string(seed + i));
     for (const Method m : {Method::kDbpPlus, Method::kDbp}) {
       PlannerOptions o = PlusOptions();
       o.method = m;
+      o.filter.keep_fraction = i % 2 == 0 ? 0.05 : 0.2;
       const PlanResult r = Plan(Input(depth), o);
       if (r.status != PlanStatus::kOk) continue;
-      const Grasp& g = r.grasps.front();
-      const FootprintCheck c =
-          CheckFootprint(Map(depth), o.footprint, {g.p_CG.x(), g.p_CG.y()},
-                         {g.R_CG(0, 0), g.R_CG(1, 0)}, std::min(g.width_m, o.footprint.stroke_m),
-                         g.reach_depth_m);
-      if (m == Method::kDbpPlus) {
-        ++plus_planned;
-        EXPECT_TRUE(c.fingers_clear) << "finger floor " << c.finger_floor_m << " tips "
-                                     << g.reach_depth_m;
-        EXPECT_TRUE(c.palm_clear) << "palm floor " << c.palm_floor_m << " tips "
-                                  << g.reach_depth_m;
-      } else {
-        dbp_colliding += !c.Clear();
+      if (m == Method::kDbp) {
+        const Floors f = BruteForceFloors(depth, k, o.footprint, r.grasps.front());
+        const double tips = r.grasps.front().reach_depth_m;
+        dbp_colliding += f.finger_m < tips + o.footprint.finger_clearance_m ||
+                         f.palm_m < tips - o.footprint.finger_length_m + o.footprint.palm_clearance_m;
+        continue;
+      }
+      ++plus_planned;
+      for (std::size_t rank = 0; rank < r.grasps.size(); ++rank) {
+        const Grasp& g = r.grasps[rank];
+        ++plus_grasps;
+        const Floors f = BruteForceFloors(depth, k, o.footprint, g);
+        // 1 um: the reach is computed from a floor and sits at the limit, up to float rounding.
+        constexpr double kTol = 1e-6;
+        EXPECT_GE(f.finger_m + kTol, g.reach_depth_m + o.footprint.finger_clearance_m)
+            << "rank " << rank << ": a finger meets a surface at " << f.finger_m << " m, tips at "
+            << g.reach_depth_m << " m";
+        EXPECT_GE(f.palm_m + kTol,
+                  g.reach_depth_m - o.footprint.finger_length_m + o.footprint.palm_clearance_m)
+            << "rank " << rank << ": the palm meets a surface at " << f.palm_m
+            << " m, its underside at " << g.reach_depth_m - o.footprint.finger_length_m << " m";
       }
     }
   }
   EXPECT_GE(plus_planned, iterations * 3 / 4);
-  EXPECT_GT(dbp_colliding, 0) << "the scenes hold no collision for DBP: the property is vacuous";
+  EXPECT_GT(dbp_colliding, iterations / 10)
+      << "the scenes hold few collisions for DBP: the property is nearly vacuous";
+  RecordProperty("dbp_plus_grasps_checked", plus_grasps);
 }
 
 TEST(DbpPlus, FailureMemorySkipsToTheNextGraspAndSaysWhenAllAreAvoided) {
