@@ -325,7 +325,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const double fx = k.fx;
 
   auto t = Clock::now();
-  const ObstacleMap map = MakeObstacleMap(depth_m, k, input.workspace, fo);
+  const ObstacleMap map = MakeObstacleMap(depth_m, k, input.workspace, fo, input.background_m);
   diag.ddi_m = ComputeDdi(depth_m, options.ddi);
   result.timing_ms["ddi"] = MsSince(t);
 

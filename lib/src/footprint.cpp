@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
+
 namespace dbp {
 namespace {
 
@@ -62,53 +64,191 @@ void FootprintOptions::Validate() const {
   }
 }
 
+namespace {
+
+// The p-th quantile (p in [0, 1]) of `values`, reordering them; NaN when empty.
+float Quantile(std::vector<float>& values, double p) {
+  if (values.empty()) return std::numeric_limits<float>::quiet_NaN();
+  const std::size_t k = std::min(values.size() - 1, static_cast<std::size_t>(p * values.size()));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  return values[k];
+}
+
+// The quantiles of the rim estimate: of the empty container, its highest part (5 % leaves out
+// flying pixels); of a frame with objects, the median, since objects outside the workspace (a
+// box that reaches past the ROI) lie among the walls' readings.
+constexpr double kRimQuantileBackground = 0.05;
+constexpr double kRimQuantileFrame = 0.5;
+
+// The rim depth when FootprintOptions::rim_depth_m is 0, read on every 4th pixel of every 4th
+// row: of the empty container's frame when there is one (all of it is container, and its rim is
+// its highest part), else of the readings outside the workspace (the walls), else of all readings
+// (conservative: most surfaces lie deeper).
+double EstimateRimDepth(const cv::Mat& depth_m, const cv::Mat& background_m,
+                        const Workspace& workspace, bool whole_image) {
+  std::vector<float> outside, all;
+  const cv::Mat& source = background_m.empty() ? depth_m : background_m;
+  for (int v = 0; v < source.rows; v += 4) {
+    const float* row = source.ptr<float>(v);
+    for (int u = 0; u < source.cols; u += 4) {
+      if (!IsValidDepth(row[u])) continue;
+      all.push_back(row[u]);
+      if (background_m.empty() && !whole_image && !workspace.Contains(u, v)) {
+        outside.push_back(row[u]);
+      }
+    }
+  }
+  std::vector<float>& sample = outside.empty() ? all : outside;
+  if (sample.empty()) {
+    // Denser search before giving up: a tiny frame may have readings between the samples.
+    for (int v = 0; v < depth_m.rows; ++v) {
+      const float* row = depth_m.ptr<float>(v);
+      for (int u = 0; u < depth_m.cols; ++u) {
+        if (IsValidDepth(row[u])) sample.push_back(row[u]);
+      }
+    }
+  }
+  if (sample.empty()) {
+    throw std::invalid_argument(
+        "footprint.rim_depth_m: cannot estimate the rim depth of a frame without a valid "
+        "reading; set it");
+  }
+  return Quantile(sample, background_m.empty() ? kRimQuantileFrame : kRimQuantileBackground);
+}
+
+}  // namespace
+
 ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics,
-                            const Workspace& workspace, const FootprintOptions& options) {
+                            const Workspace& workspace, const FootprintOptions& options,
+                            const cv::Mat& background_m) {
   ValidateDepthImage(depth_m, "depth");
   intrinsics.Validate();
   options.Validate();
   const int width = depth_m.cols, height = depth_m.rows;
   workspace.Validate(width, height);
+  if (!background_m.empty()) {
+    ValidateDepthImage(background_m, "background");
+    if (background_m.size() != depth_m.size()) {
+      std::ostringstream os;
+      os << "background: size " << background_m.cols << "x" << background_m.rows
+         << " differs from the depth image's " << width << "x" << height;
+      throw std::invalid_argument(os.str());
+    }
+  }
   const bool whole_image = !workspace.roi && workspace.mask.empty();
 
   ObstacleMap map;
   map.intrinsics = intrinsics;
   map.rim_depth_m = options.rim_depth_m;
   if (map.rim_depth_m == 0.0) {
-    // Every 4th pixel of every 4th row: outside the workspace first, then anywhere.
-    std::vector<float> outside, all;
-    for (int v = 0; v < height; v += 4) {
-      const float* row = depth_m.ptr<float>(v);
-      for (int u = 0; u < width; u += 4) {
-        if (!IsValidDepth(row[u])) continue;
-        all.push_back(row[u]);
-        if (!whole_image && !workspace.Contains(u, v)) outside.push_back(row[u]);
-      }
-    }
-    std::vector<float>& sample = outside.empty() ? all : outside;
-    if (sample.empty()) {
-      // Denser search before giving up: a tiny frame may have readings between the samples.
-      for (int v = 0; v < height; ++v) {
-        const float* row = depth_m.ptr<float>(v);
-        for (int u = 0; u < width; ++u) {
-          if (IsValidDepth(row[u])) sample.push_back(row[u]);
-        }
-      }
-    }
-    if (sample.empty()) {
-      throw std::invalid_argument(
-          "footprint.rim_depth_m: cannot estimate the rim depth of a frame without a valid "
-          "reading; set it");
-    }
-    const std::size_t k = sample.size() / 2;
-    std::nth_element(sample.begin(), sample.begin() + k, sample.end());
-    map.rim_depth_m = sample[k];
+    map.rim_depth_m = EstimateRimDepth(depth_m, background_m, workspace, whole_image);
   }
   const float rim = static_cast<float>(map.rim_depth_m);
 
+  map.inside.create(height, width, CV_8UC1);
+  cv::Mat valid(height, width, CV_8UC1);
+  int num_valid = 0;
+  for (int v = 0; v < height; ++v) {
+    const float* in = depth_m.ptr<float>(v);
+    uint8_t* inside = map.inside.ptr<uint8_t>(v);
+    uint8_t* ok = valid.ptr<uint8_t>(v);
+    const bool row_inside = !workspace.roi || (v >= workspace.roi->y &&
+                                               v < workspace.roi->y + workspace.roi->height);
+    for (int u = 0; u < width; ++u) {
+      inside[u] = whole_image || (row_inside && workspace.Contains(u, v));
+      ok[u] = IsValidDepth(in[u]);
+      num_valid += ok[u];
+    }
+  }
+
+  // Where the image has no reading (docs/algorithm.md, "DBP+"): what is there depends on the
+  // hole. First, a patch of readings that holes surround on every side and that is smaller than
+  // a finger pad (finger_width_m x finger_thickness_m) is no surface the gripper could rely on:
+  // on a real sensor such patches are flying or specular pixels. It becomes part of the hole.
+  cv::Mat hole_fill;  // CV_32FC1: the obstacle depth of each pixel without a reading
+  if (num_valid < width * height) {
+    cv::Mat labels, stats, centroids;
+    const int n = cv::connectedComponentsWithStats(valid, labels, stats, centroids, 4, CV_32S);
+    if (n > 2) {
+      const double pad_m2 = options.finger_width_m * options.finger_thickness_m;
+      const double per_px = 1.0 / (intrinsics.fx * intrinsics.fy);
+      std::vector<double> area(n, 0.0);
+      for (int v = 0; v < height; ++v) {
+        const float* in = depth_m.ptr<float>(v);
+        const int* l = labels.ptr<int>(v);
+        for (int u = 0; u < width; ++u) area[l[u]] += static_cast<double>(in[u]) * in[u] * per_px;
+      }
+      std::vector<char> speckle(n, 0);
+      bool any = false;
+      for (int i = 1; i < n; ++i) {
+        const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
+        const bool at_border = x == 0 || y == 0 ||
+                               x + stats.at<int>(i, cv::CC_STAT_WIDTH) == width ||
+                               y + stats.at<int>(i, cv::CC_STAT_HEIGHT) == height;
+        speckle[i] = !at_border && area[i] < pad_m2;
+        any = any || speckle[i];
+      }
+      if (any) {
+        for (int v = 0; v < height; ++v) {
+          const int* l = labels.ptr<int>(v);
+          uint8_t* ok = valid.ptr<uint8_t>(v);
+          for (int u = 0; u < width; ++u) {
+            if (speckle[l[u]]) ok[u] = 0;
+          }
+        }
+      }
+    }
+    // Then each hole (8-connected pixels without a reading). One that reaches the image's border
+    // or leaves the workspace may hide a wall or the outside of the container: an obstacle at the
+    // rim. One enclosed by readings inside the workspace is a shadow beside a depth edge (the
+    // surface the camera looks at there is the far side of the edge) or a dropout on one surface:
+    // an obstacle at the deepest reading on its border.
+    cv::Mat holes;
+    cv::bitwise_not(valid, holes);
+    holes &= 1;
+    const int h = cv::connectedComponentsWithStats(holes, labels, stats, centroids, 8, CV_32S);
+    std::vector<char> open(h, 0);
+    std::vector<float> deepest(h, 0.0f);
+    for (int i = 1; i < h; ++i) {
+      const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
+      open[i] = x == 0 || y == 0 || x + stats.at<int>(i, cv::CC_STAT_WIDTH) == width ||
+                y + stats.at<int>(i, cv::CC_STAT_HEIGHT) == height;
+    }
+    for (int v = 0; v < height; ++v) {
+      const int* l = labels.ptr<int>(v);
+      const uint8_t* inside = map.inside.ptr<uint8_t>(v);
+      const float* in = depth_m.ptr<float>(v);
+      const uint8_t* ok = valid.ptr<uint8_t>(v);
+      for (int u = 0; u < width; ++u) {
+        const int i = l[u];
+        if (i == 0) {
+          continue;
+        }
+        if (!inside[u]) open[i] = 1;
+        // The 4-neighbours with a reading border the hole.
+        if (u > 0 && ok[u - 1]) deepest[i] = std::max(deepest[i], in[u - 1]);
+        if (u + 1 < width && ok[u + 1]) deepest[i] = std::max(deepest[i], in[u + 1]);
+        if (v > 0 && valid.ptr<uint8_t>(v - 1)[u]) {
+          deepest[i] = std::max(deepest[i], depth_m.ptr<float>(v - 1)[u]);
+        }
+        if (v + 1 < height && valid.ptr<uint8_t>(v + 1)[u]) {
+          deepest[i] = std::max(deepest[i], depth_m.ptr<float>(v + 1)[u]);
+        }
+      }
+    }
+    hole_fill.create(height, width, CV_32FC1);
+    for (int v = 0; v < height; ++v) {
+      const int* l = labels.ptr<int>(v);
+      float* out = hole_fill.ptr<float>(v);
+      for (int u = 0; u < width; ++u) {
+        const int i = l[u];
+        out[u] = i == 0 ? 0.0f : open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+      }
+    }
+  }
+
   map.depth_m.create(height, width, CV_32FC1);
   map.known.create(height, width, CV_8UC1);
-  map.inside.create(height, width, CV_8UC1);
   const int cw = (width + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
   const int ch = (height + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
   map.lateral_m.create(height, width, CV_32FC1);
@@ -120,31 +260,30 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   float lo = std::numeric_limits<float>::infinity(), hi = 0.0f;
   for (int v = 0; v < height; ++v) {
     const float* in = depth_m.ptr<float>(v);
+    const uint8_t* ok = valid.ptr<uint8_t>(v);
+    const float* fill = hole_fill.empty() ? nullptr : hole_fill.ptr<float>(v);
+    const uint8_t* inside = map.inside.ptr<uint8_t>(v);
     float* out = map.depth_m.ptr<float>(v);
     uint8_t* known = map.known.ptr<uint8_t>(v);
-    uint8_t* inside = map.inside.ptr<uint8_t>(v);
     float* lateral = map.lateral_m.ptr<float>(v);
     float* coarse = map.coarse_m.ptr<float>(v / ObstacleMap::kCell);
     cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / ObstacleMap::kCell);
     float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / ObstacleMap::kCell);
-    const bool row_inside = whole_image ||
-                            (!workspace.roi || (v >= workspace.roi->y &&
-                                                v < workspace.roi->y + workspace.roi->height));
     for (int u = 0; u < width; ++u) {
       const float d = in[u];
-      float o;
+      float o, l;
       uint8_t k = 0;
-      inside[u] = whole_image || (row_inside && workspace.Contains(u, v));
-      if (!IsValidDepth(d)) {
-        o = rim;
+      if (!ok[u]) {
+        // The obstacle stands where the pixel's ray crosses its depth.
+        o = l = fill[u];
         ++map.num_no_reading;
       } else if (inside[u]) {
-        o = d;
+        o = l = d;
         k = 1;
       } else {
         o = std::min(d, rim);
+        l = d;
       }
-      const float l = IsValidDepth(d) ? d : rim;
       out[u] = o;
       known[u] = k;
       lateral[u] = l;

@@ -150,10 +150,11 @@ TEST(FootprintOptions, EveryBadFieldIsNamedWithItsValue) {
   EXPECT_NE(m.find("0.1"), std::string::npos) << m;
 }
 
-TEST(ObstacleMap, NoReadingAndOutsideTheWorkspaceAreObstaclesAtTheRim) {
+TEST(ObstacleMap, OutsideTheWorkspaceAndOpenHolesAreObstaclesAtTheRim) {
   cv::Mat depth = FlatDepth(kW, kH, 0.8f);
-  depth.at<float>(100, 100) = 0.0f;
-  depth.at<float>(101, 100) = std::nanf("");
+  depth.at<float>(100, 100) = 0.0f;   // a hole that leaves the workspace (its edge is row 50)
+  for (int v = 40; v <= 101; ++v) depth.at<float>(v, 100) = v % 2 ? 0.0f : std::nanf("");
+  depth.at<float>(300, 0) = 0.0f;     // a hole at the image's border
   depth.at<float>(10, 10) = 0.9f;  // outside the workspace, deeper than the rim
   depth.at<float>(11, 10) = 0.4f;  // outside the workspace, above the rim
   Workspace ws;
@@ -163,16 +164,84 @@ TEST(ObstacleMap, NoReadingAndOutsideTheWorkspaceAreObstaclesAtTheRim) {
   const ObstacleMap map = Map(depth, o, ws);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(100, 100), 0.5f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(101, 100), 0.5f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(300, 0), 0.5f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(10, 10), 0.5f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(11, 10), 0.4f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(200, 200), 0.8f);
   EXPECT_EQ(map.known.at<uint8_t>(200, 200), 1);
   EXPECT_EQ(map.known.at<uint8_t>(100, 100), 0);
   EXPECT_EQ(map.known.at<uint8_t>(10, 10), 0);
+  EXPECT_EQ(map.inside.at<uint8_t>(10, 10), 0);
+  EXPECT_EQ(map.inside.at<uint8_t>(100, 100), 1);
   // The wall outside stands where the camera saw it: its lateral depth is the reading.
   EXPECT_FLOAT_EQ(map.lateral_m.at<float>(10, 10), 0.9f);
   EXPECT_FLOAT_EQ(map.lateral_m.at<float>(100, 100), 0.5f);
-  EXPECT_EQ(map.num_no_reading, 2);
+  EXPECT_EQ(map.num_no_reading, 63);
+}
+
+// A hole that readings enclose inside the workspace is a shadow beside a depth edge or a dropout
+// on one surface: the surface there is the deepest reading on its border.
+TEST(ObstacleMap, EnclosedHolesTakeTheDeepestReadingOnTheirBorder) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.8f);
+  AddBoxTop(depth, 200, 200, 260, 260, 0.6f);   // a block on the floor
+  AddBoxTop(depth, 260, 210, 266, 250, 0.0f);   // its shadow on the floor beside it
+  AddBoxTop(depth, 220, 220, 224, 224, 0.0f);   // a dropout on its top
+  FootprintOptions o;
+  o.rim_depth_m = 0.5;
+  const ObstacleMap map = Map(depth, o);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(230, 262), 0.8f);
+  EXPECT_FLOAT_EQ(map.lateral_m.at<float>(230, 262), 0.8f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(221, 221), 0.6f);
+  EXPECT_EQ(map.known.at<uint8_t>(230, 262), 0);
+  EXPECT_EQ(map.known.at<uint8_t>(221, 221), 0);
+}
+
+// A patch of readings that holes surround and that is smaller than a finger pad (22 x 10 mm) is
+// flying or specular pixels: it becomes part of the hole. A patch larger than a pad stays.
+TEST(ObstacleMap, SpecklesSmallerThanAPadInsideAHoleAreNoSurface) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.8f);
+  AddMetricBox(depth, 0.0, 0.0, 0.12, 0.12, 0.8f, 0.0f);       // a hole 120 mm wide
+  AddMetricBox(depth, -0.012, 0.0, 0.012, 0.012, 0.4f);         // 144 mm^2 at 0.4 m
+  AddMetricBox(depth, 0.015, 0.0, 0.02, 0.02, 0.4f);            // 400 mm^2 at 0.4 m
+  FootprintOptions o;
+  o.rim_depth_m = 0.5;
+  const ObstacleMap map = Map(depth, o);
+  const int v = static_cast<int>(std::lround(V(0.0, 0.4)));
+  const int speck = static_cast<int>(std::lround(U(-0.012, 0.4)));
+  const int patch = static_cast<int>(std::lround(U(0.015, 0.4)));
+  EXPECT_EQ(map.known.at<uint8_t>(v, speck), 0);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(v, speck), 0.8f);  // the hole's border: the floor
+  EXPECT_EQ(map.known.at<uint8_t>(v, patch), 1);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(v, patch), 0.4f);
+  // The same speck touching the floor (no hole about it) is a surface.
+  cv::Mat on_floor = FlatDepth(kW, kH, 0.8f);
+  AddMetricBox(on_floor, -0.012, 0.0, 0.012, 0.012, 0.4f);
+  EXPECT_EQ(Map(on_floor, o).known.at<uint8_t>(v, speck), 1);
+}
+
+TEST(ObstacleMap, EstimatesTheRimFromTheEmptyContainer) {
+  // An empty bin: floor at 0.8 m, walls rising to a rim at 0.55 m around it.
+  cv::Mat background = FlatDepth(kW, kH, 0.8f);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) {
+      const int edge = std::min({u, v, kW - 1 - u, kH - 1 - v});
+      if (edge < 60) background.at<float>(v, u) = 0.55f + 0.25f * edge / 60.0f;
+    }
+  }
+  cv::Mat depth = background.clone();
+  AddBoxTop(depth, 300, 200, 340, 260, 0.7f);
+  const ObstacleMap map =
+      MakeObstacleMap(depth, TestIntrinsics(kW, kH), Workspace(), FootprintOptions(), background);
+  // The 5 % of the background's readings closest to the camera: the walls' outer 7 px (15,360 of
+  // the 307,200 pixels), 0.55 + 0.25 x 7 / 60 = 0.579 m; give it 10 px. The median would be
+  // the floor.
+  EXPECT_GE(map.rim_depth_m, 0.55);
+  EXPECT_LE(map.rim_depth_m, 0.55 + 0.25 * 10 / 60.0);
+  const std::string m = Thrown([&] {
+    MakeObstacleMap(depth, TestIntrinsics(kW, kH), Workspace(), FootprintOptions(),
+                    cv::Mat(10, 10, CV_32FC1, cv::Scalar(0.8f)));
+  });
+  EXPECT_NE(m.find("background"), std::string::npos) << m;
 }
 
 TEST(ObstacleMap, EstimatesTheRimFromTheReadingsOutsideTheWorkspace) {
@@ -251,13 +320,19 @@ TEST(CheckFootprint, FingersAndPalmSeeTheirOwnObstacles) {
     EXPECT_NEAR(c.palm_floor_m, 0.52, 1e-6);
   }
   {
-    // Pixels with no reading under a finger are obstacles at the rim.
+    // Pixels with no reading under a finger: an obstacle at the rim when the hole leaves the
+    // workspace, at the floor when the floor encloses it.
     cv::Mat d = depth.clone();
     // (The obstacle stands where the pixels' rays cross the rim depth.)
     AddMetricBox(d, -0.035, 0.0, 0.004, 0.004, 0.5f, 0.0f);
     FootprintOptions rim = o;
     rim.rim_depth_m = 0.5;
-    EXPECT_FALSE(CheckFootprint(Map(d, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
+    EXPECT_TRUE(CheckFootprint(Map(d, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
+    Workspace ws;  // the hole's last column is the workspace's first
+    ws.roi = cv::Rect(static_cast<int>(std::floor(U(-0.035 + 0.002, 0.5))), 0,
+                      kW - static_cast<int>(std::floor(U(-0.035 + 0.002, 0.5))), kH);
+    EXPECT_FALSE(
+        CheckFootprint(Map(d, rim, ws), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
     EXPECT_TRUE(CheckFootprint(Map(depth, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).Clear());
   }
 }

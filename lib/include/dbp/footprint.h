@@ -11,8 +11,11 @@
 // The check is done with the intrinsics (perspective): a pixel (u, v) whose obstacle depth is d
 // sees the surface point ((u - cx) / fx * d, (v - cy) / fy * d, d) in C, and the point is "under"
 // a part when its lateral position (x_C, y_C) lies inside the part's rectangle. Where the depth
-// image does not show a surface, the obstacle map puts one (ObstacleMap): a pixel with no reading,
-// or outside the workspace, counts as an obstacle at the container's rim height (the walls).
+// image does not show a surface, the obstacle map puts one (ObstacleMap): a pixel outside the
+// workspace, or in a hole (no reading) that reaches the image's border or leaves the workspace,
+// counts as an obstacle at the container's rim height (the walls); a hole enclosed by readings
+// inside the workspace (a shadow beside a depth edge, a dropout on a surface) as one at the
+// deepest reading on its border.
 #pragma once
 
 #include <vector>
@@ -68,8 +71,8 @@ struct ObstacleMap {
   /// Side of the coarse cells [px].
   static constexpr int kCell = 4;
   /// CV_32FC1, the depth image's size: the reading where it is valid and inside the workspace;
-  /// outside the workspace min(reading, rim_depth_m) (a wall is as high as the rim); rim_depth_m
-  /// where there is no reading.
+  /// outside the workspace min(reading, rim_depth_m) (a wall is as high as the rim); where there
+  /// is no reading (MakeObstacleMap), rim_depth_m or the deepest reading on the hole's border.
   cv::Mat depth_m;
   /// CV_8UC1, the depth image's size: 1 where depth_m is a reading inside the workspace (a
   /// surface that may be grasped), 0 where it is an obstacle put there.
@@ -79,7 +82,7 @@ struct ObstacleMap {
   /// CV_32FC1, the depth image's size: the depth at which the pixel's obstacle lies laterally,
   /// its lateral position being ((u - cx) / fx, (v - cy) / fy) times it: the reading where there
   /// is one (a wall seen outside the workspace stands where the camera saw it, and rises to the
-  /// rim there), else rim_depth_m.
+  /// rim there), else the pixel's depth_m.
   cv::Mat lateral_m;
   /// ceil(width / kCell) x ceil(height / kCell) cells: the minimum of depth_m over each cell
   /// (CV_32FC1), and the pixel that has it (CV_32SC2, (u, v)) with its lateral_m (CV_32FC1).
@@ -96,17 +99,26 @@ struct ObstacleMap {
   /// (u - cx) / fx for every column u, (v - cy) / fy for every row v.
   std::vector<double> xn, yn;
   Intrinsics intrinsics;
-  int num_no_reading = 0;  ///< pixels with no reading (they got rim_depth_m)
+  int num_no_reading = 0;  ///< pixels with no reading, speckles included
 };
 
-/// Builds the obstacle map. With options.rim_depth_m = 0 the rim depth is estimated as the 5th
-/// percentile of the valid readings outside the workspace (a container's rim is the highest thing
-/// around its interior), or of all valid readings when the workspace is the whole image or
-/// nothing outside it has a reading (conservative: most surfaces of the frame lie deeper), read
-/// on every 4th pixel of every 4th row; a frame without any valid reading gets no estimate (throws).
-/// Throws std::invalid_argument for a bad image ("depth"), workspace, intrinsics or options.
+/// Builds the obstacle map. Pixels without a reading: first, a patch of readings that no-reading
+/// pixels surround (4-connected, not touching the image's border) and whose area (the sum of
+/// (d / fx) (d / fy) over its pixels) is smaller than a finger pad (finger_width_m x
+/// finger_thickness_m) joins the hole around it: flying or specular pixels of a real sensor, no
+/// surface to grasp or to rest a finger on. Then each hole (8-connected pixels without a reading)
+/// that touches the image's border or has a pixel outside the workspace is an obstacle at the rim
+/// depth; each other hole one at the deepest reading among its pixels' 4-neighbours.
+/// With options.rim_depth_m = 0 the rim depth is estimated, on every 4th pixel of every 4th row:
+/// from `background_m` (the empty container, optional, the depth's size) as the 5th percentile of
+/// its readings (the container's highest part); without it as the median of the valid readings
+/// outside the workspace (objects reaching past the workspace lie among them), or of all valid
+/// readings when the workspace is the whole image or nothing outside it has a reading; a frame
+/// without any valid reading gets no estimate (throws). Throws std::invalid_argument for a bad
+/// image ("depth", "background"), workspace, intrinsics or options.
 ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics,
-                            const Workspace& workspace, const FootprintOptions& options);
+                            const Workspace& workspace, const FootprintOptions& options,
+                            const cv::Mat& background_m = cv::Mat());
 
 /// A rectangle in the lateral (x_C, y_C) plane: centre, unit axis (the closing direction) and
 /// half-sizes along and across it [m].
