@@ -9,6 +9,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "reuse.h"
+
 namespace dbp {
 namespace {
 
@@ -145,8 +147,14 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   }
   const float rim = static_cast<float>(map.rim_depth_m);
 
-  map.inside.create(height, width, CV_8UC1);
-  cv::Mat valid(height, width, CV_8UC1);
+  // Every image of the map and the scratch images are per-thread spares, reused once the caller
+  // has dropped the previous map (lib/src/reuse.h): fresh ones would touch new pages each frame.
+  using internal::ReusableMat;
+  thread_local cv::Mat spare_inside, spare_valid, spare_depth, spare_known, spare_lateral,
+      spare_coarse, spare_coarse_px, spare_coarse_lateral, spare_block_min, spare_block_box;
+  thread_local cv::Mat labels, stats, centroids;
+  map.inside = ReusableMat(spare_inside, height, width, CV_8UC1);
+  cv::Mat valid = ReusableMat(spare_valid, height, width, CV_8UC1);
   int num_valid = 0;
   for (int v = 0; v < height; ++v) {
     const float* in = depth_m.ptr<float>(v);
@@ -165,9 +173,9 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   // hole. First, a patch of readings that holes surround on every side and that is smaller than
   // a finger pad (finger_width_m x finger_thickness_m) is no surface the gripper could rely on:
   // on a real sensor such patches are flying or specular pixels. It becomes part of the hole.
-  cv::Mat hole_fill;  // CV_32FC1: the obstacle depth of each pixel without a reading
+  // The obstacle depth of each hole, by its label in `labels`.
+  std::vector<float> hole_fill;
   if (num_valid < width * height) {
-    cv::Mat labels, stats, centroids;
     const int n = cv::connectedComponentsWithStats(valid, labels, stats, centroids, 4, CV_32S);
     if (n > 2) {
       const double pad_m2 = options.finger_width_m * options.finger_thickness_m;
@@ -203,9 +211,8 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
     // rim. One enclosed by readings inside the workspace is a shadow beside a depth edge (the
     // surface the camera looks at there is the far side of the edge) or a dropout on one surface:
     // an obstacle at the deepest reading on its border.
-    cv::Mat holes;
-    cv::bitwise_not(valid, holes);
-    holes &= 1;
+    thread_local cv::Mat holes;
+    cv::bitwise_xor(valid, cv::Scalar(1), holes);
     const int h = cv::connectedComponentsWithStats(holes, labels, stats, centroids, 8, CV_32S);
     std::vector<char> open(h, 0);
     std::vector<float> deepest(h, 0.0f);
@@ -236,32 +243,25 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
         }
       }
     }
-    hole_fill.create(height, width, CV_32FC1);
-    for (int v = 0; v < height; ++v) {
-      const int* l = labels.ptr<int>(v);
-      float* out = hole_fill.ptr<float>(v);
-      for (int u = 0; u < width; ++u) {
-        const int i = l[u];
-        out[u] = i == 0 ? 0.0f : open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
-      }
-    }
+    hole_fill.resize(h);
+    for (int i = 1; i < h; ++i) hole_fill[i] = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
   }
 
-  map.depth_m.create(height, width, CV_32FC1);
-  map.known.create(height, width, CV_8UC1);
+  map.depth_m = ReusableMat(spare_depth, height, width, CV_32FC1);
+  map.known = ReusableMat(spare_known, height, width, CV_8UC1);
   const int cw = (width + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
   const int ch = (height + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
-  map.lateral_m.create(height, width, CV_32FC1);
-  map.coarse_m.create(ch, cw, CV_32FC1);
+  map.lateral_m = ReusableMat(spare_lateral, height, width, CV_32FC1);
+  map.coarse_m = ReusableMat(spare_coarse, ch, cw, CV_32FC1);
   map.coarse_m.setTo(std::numeric_limits<float>::infinity());
-  map.coarse_px.create(ch, cw, CV_32SC2);
-  map.coarse_lateral_m.create(ch, cw, CV_32FC1);
+  map.coarse_px = ReusableMat(spare_coarse_px, ch, cw, CV_32SC2);
+  map.coarse_lateral_m = ReusableMat(spare_coarse_lateral, ch, cw, CV_32FC1);
   float lat_hi = 0.0f;
   float lo = std::numeric_limits<float>::infinity(), hi = 0.0f;
   for (int v = 0; v < height; ++v) {
     const float* in = depth_m.ptr<float>(v);
     const uint8_t* ok = valid.ptr<uint8_t>(v);
-    const float* fill = hole_fill.empty() ? nullptr : hole_fill.ptr<float>(v);
+    const int* hole = hole_fill.empty() ? nullptr : labels.ptr<int>(v);
     const uint8_t* inside = map.inside.ptr<uint8_t>(v);
     float* out = map.depth_m.ptr<float>(v);
     uint8_t* known = map.known.ptr<uint8_t>(v);
@@ -275,7 +275,7 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
       uint8_t k = 0;
       if (!ok[u]) {
         // The obstacle stands where the pixel's ray crosses its depth.
-        o = l = fill[u];
+        o = l = hole_fill[hole[u]];
         ++map.num_no_reading;
       } else if (inside[u]) {
         o = l = d;
@@ -305,6 +305,31 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   map.yn.resize(height);
   for (int u = 0; u < width; ++u) map.xn[u] = (u - intrinsics.cx) / intrinsics.fx;
   for (int v = 0; v < height; ++v) map.yn[v] = (v - intrinsics.cy) / intrinsics.fy;
+
+  constexpr int kB = ObstacleMap::kBlock;
+  const int bw = (width + kB - 1) / kB, bh = (height + kB - 1) / kB;
+  map.block_min_m = ReusableMat(spare_block_min, bh, bw, CV_32FC1);
+  map.block_min_m.setTo(std::numeric_limits<float>::infinity());
+  map.block_box_m = ReusableMat(spare_block_box, bh, bw, CV_64FC4);
+  map.block_box_m.setTo(cv::Scalar(kInf, -kInf, kInf, -kInf));
+  for (int v = 0; v < height; ++v) {
+    const float* o = map.depth_m.ptr<float>(v);
+    const float* l = map.lateral_m.ptr<float>(v);
+    float* bmin = map.block_min_m.ptr<float>(v / kB);
+    cv::Vec4d* box = map.block_box_m.ptr<cv::Vec4d>(v / kB);
+    const double yn = map.yn[v];
+    for (int u = 0; u < width; ++u) {
+      const int b = u / kB;
+      bmin[b] = std::min(bmin[b], o[u]);
+      // The same products as MinDepthUnder's per-pixel test.
+      const double x = map.xn[u] * l[u], y = yn * l[u];
+      cv::Vec4d& bb = box[b];
+      bb[0] = std::min(bb[0], x);
+      bb[1] = std::max(bb[1], x);
+      bb[2] = std::min(bb[2], y);
+      bb[3] = std::max(bb[3], y);
+    }
+  }
   return map;
 }
 
@@ -343,20 +368,78 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
   const float fnear = static_cast<float>(near_m), ffar = static_cast<float>(far_m);
   double best = kInf;
   float fbest = std::numeric_limits<float>::infinity();
-  for (int iv = iv0; iv <= iv1; ++iv) {
-    const float* row = image.ptr<float>(iv);
-    const float* lat = coarse ? map.coarse_lateral_m.ptr<float>(iv) : map.lateral_m.ptr<float>(iv);
-    const cv::Vec2i* px = coarse ? map.coarse_px.ptr<cv::Vec2i>(iv) : nullptr;
-    for (int iu = iu0; iu <= iu1; ++iu) {
-      const float d = row[iu];
-      if (!(d >= fnear && d <= ffar && d < fbest)) continue;
-      const int u = coarse ? px[iu][0] : iu, v = coarse ? px[iu][1] : iv;
-      const double dx = map.xn[u] * lat[iu] - rect.center_m.x;
-      const double dy = map.yn[v] * lat[iu] - rect.center_m.y;
-      if (std::abs(dx * a.x + dy * a.y) > ha || std::abs(dx * n.x + dy * n.y) > hc) continue;
-      fbest = d;
-      best = d;
-      if (best < stop_below_m) return best;
+  // Scans cells (pixels) [a0, a1] x [b0, b1]; true when a point below stop_below_m was found.
+  const auto scan = [&](int a0, int a1, int b0, int b1) {
+    for (int iv = b0; iv <= b1; ++iv) {
+      const float* row = image.ptr<float>(iv);
+      const float* lat =
+          coarse ? map.coarse_lateral_m.ptr<float>(iv) : map.lateral_m.ptr<float>(iv);
+      const cv::Vec2i* px = coarse ? map.coarse_px.ptr<cv::Vec2i>(iv) : nullptr;
+      for (int iu = a0; iu <= a1; ++iu) {
+        const float d = row[iu];
+        if (!(d >= fnear && d <= ffar && d < fbest)) continue;
+        const int u = coarse ? px[iu][0] : iu, v = coarse ? px[iu][1] : iv;
+        const double dx = map.xn[u] * lat[iu] - rect.center_m.x;
+        const double dy = map.yn[v] * lat[iu] - rect.center_m.y;
+        if (std::abs(dx * a.x + dy * a.y) > ha || std::abs(dx * n.x + dy * n.y) > hc) continue;
+        fbest = d;
+        best = d;
+        if (best < stop_below_m) return true;
+      }
+    }
+    return false;
+  };
+  if (coarse || map.block_min_m.empty()) {
+    scan(iu0, iu1, iv0, iv1);
+    return best;
+  }
+  // Full resolution, a block of kBlock x kBlock pixels at a time: a block whose closest pixel is
+  // out of the range or no closer than the best so far, or whose points' lateral box lies outside
+  // the rectangle, is skipped; one whose box lies inside it and whose pixels are all in range
+  // gives its minimum at once. Only blocks across the rectangle's edges are read pixel by pixel.
+  // The margin keeps both shortcuts on the safe side of the per-pixel test's rounding.
+  constexpr double kMargin = 1e-9;
+  constexpr int kB = ObstacleMap::kBlock;
+  const double ext_x = std::abs(a.x) * ha + std::abs(n.x) * hc;
+  const double ext_y = std::abs(a.y) * ha + std::abs(n.y) * hc;
+  for (int by = iv0 / kB; by <= iv1 / kB; ++by) {
+    const float* bmin = map.block_min_m.ptr<float>(by);
+    const cv::Vec4d* box = map.block_box_m.ptr<cv::Vec4d>(by);
+    for (int bx = iu0 / kB; bx <= iu1 / kB; ++bx) {
+      const float m = bmin[bx];
+      if (!(m <= ffar && m < fbest)) continue;
+      const cv::Vec4d& bb = box[bx];
+      if (bb[0] - rect.center_m.x > ext_x + kMargin || rect.center_m.x - bb[1] > ext_x + kMargin ||
+          bb[2] - rect.center_m.y > ext_y + kMargin || rect.center_m.y - bb[3] > ext_y + kMargin) {
+        continue;
+      }
+      // The box's corners in the rectangle's frame.
+      double lo_a = kInf, hi_a = -kInf, lo_n = kInf, hi_n = -kInf;
+      for (const double x : {bb[0], bb[1]}) {
+        for (const double y : {bb[2], bb[3]}) {
+          const double dx = x - rect.center_m.x, dy = y - rect.center_m.y;
+          const double sa = dx * a.x + dy * a.y, sn = dx * n.x + dy * n.y;
+          lo_a = std::min(lo_a, sa);
+          hi_a = std::max(hi_a, sa);
+          lo_n = std::min(lo_n, sn);
+          hi_n = std::max(hi_n, sn);
+        }
+      }
+      if (lo_a > ha + kMargin || hi_a < -ha - kMargin || lo_n > hc + kMargin ||
+          hi_n < -hc - kMargin) {
+        continue;
+      }
+      if (m >= fnear && lo_a >= -ha + kMargin && hi_a <= ha - kMargin && lo_n >= -hc + kMargin &&
+          hi_n <= hc - kMargin) {
+        fbest = m;
+        best = m;
+        if (best < stop_below_m) return best;
+        continue;
+      }
+      if (scan(std::max(iu0, bx * kB), std::min(iu1, bx * kB + kB - 1), std::max(iv0, by * kB),
+               std::min(iv1, by * kB + kB - 1))) {
+        return best;
+      }
     }
   }
   return best;

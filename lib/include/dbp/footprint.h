@@ -89,6 +89,13 @@ struct ObstacleMap {
   cv::Mat coarse_m;
   cv::Mat coarse_px;
   cv::Mat coarse_lateral_m;
+  /// Side of the blocks [px] that let MinDepthUnder skip or settle whole blocks of pixels.
+  static constexpr int kBlock = 8;
+  /// ceil(width / kBlock) x ceil(height / kBlock) blocks: the minimum of depth_m over each block
+  /// (CV_32FC1), and the lateral bounding box of its pixels' points (CV_64FC4: x min, x max,
+  /// y min, y max [m], from lateral_m).
+  cv::Mat block_min_m;
+  cv::Mat block_box_m;
   /// The depth of the pixels depth_m could not read [m] (FootprintOptions::rim_depth_m, or the
   /// estimate).
   double rim_depth_m = 0.0;
