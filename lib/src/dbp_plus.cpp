@@ -143,6 +143,48 @@ bool Before(const Option& a, const Option& b, double Option::*key) {
   return a.offset < b.offset;
 }
 
+// The local height maxima of a grid of cells (FindTops, FindSceneTops): cell i holds point[i]
+// (x < 0: empty) at depth[i], with rank[i] breaking ties (lower first). A cell is a top when no
+// other cell's point within radius_px(i) of its own is closer (or as close with a lower rank);
+// returns the tops' cell indices, closest first, at most max_tops.
+template <class Radius>
+std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& point,
+                                  const std::vector<float>& depth, const std::vector<int>& rank,
+                                  Radius radius_px, int max_tops, int cell) {
+  const auto before = [&](std::size_t a, std::size_t b) {
+    return depth[a] != depth[b] ? depth[a] < depth[b] : rank[a] < rank[b];
+  };
+  std::vector<std::size_t> found;
+  for (int cy = 0; cy < ch; ++cy) {
+    for (int cx = 0; cx < cw; ++cx) {
+      const std::size_t i = static_cast<std::size_t>(cy) * cw + cx;
+      if (point[i].x < 0) continue;
+      const double radius = radius_px(i);
+      const int r = static_cast<int>(std::ceil(radius / cell));
+      bool top = true;
+      for (int dy = -r; dy <= r && top; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= ch) continue;
+        for (int dx = -r; dx <= r; ++dx) {
+          const int x = cx + dx;
+          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
+          const std::size_t j = static_cast<std::size_t>(y) * cw + x;
+          if (point[j].x < 0) continue;
+          const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
+          if (du * du + dv * dv <= radius * radius && before(j, i)) {
+            top = false;
+            break;
+          }
+        }
+      }
+      if (top) found.push_back(i);
+    }
+  }
+  std::sort(found.begin(), found.end(), before);
+  if (static_cast<int>(found.size()) > max_tops) found.resize(max_tops);
+  return found;
+}
+
 }  // namespace
 
 void DbpPlusOptions::Validate() const {
@@ -213,39 +255,17 @@ std::vector<cv::Point> FindTops(const PixelSet& pixels, const Region& region, do
     int& b = best[static_cast<std::size_t>((p.y - v0) / kCell) * cw + (p.x - u0) / kCell];
     if (b < 0 || pixels.depth_m[i] < pixels.depth_m[b]) b = i;
   }
-  const auto less = [&](int a, int b) {
-    return pixels.depth_m[a] != pixels.depth_m[b] ? pixels.depth_m[a] < pixels.depth_m[b] : a < b;
-  };
-  const int r = static_cast<int>(std::ceil(radius_px / kCell));
-  std::vector<int> found;
-  for (int cy = 0; cy < ch; ++cy) {
-    for (int cx = 0; cx < cw; ++cx) {
-      const int i = best[static_cast<std::size_t>(cy) * cw + cx];
-      if (i < 0) continue;
-      const cv::Point& p = pixels.pixels[i];
-      bool top = true;
-      for (int dy = -r; dy <= r && top; ++dy) {
-        const int y = cy + dy;
-        if (y < 0 || y >= ch) continue;
-        for (int dx = -r; dx <= r; ++dx) {
-          const int x = cx + dx;
-          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
-          const int j = best[static_cast<std::size_t>(y) * cw + x];
-          if (j < 0) continue;
-          const cv::Point& q = pixels.pixels[j];
-          const double du = q.x - p.x, dv = q.y - p.y;
-          if (du * du + dv * dv <= radius_px * radius_px && less(j, i)) {
-            top = false;
-            break;
-          }
-        }
-      }
-      if (top) found.push_back(i);
-    }
+  std::vector<cv::Point> point(best.size(), cv::Point(-1, -1));
+  std::vector<float> depth(best.size(), 0.0f);
+  for (std::size_t c = 0; c < best.size(); ++c) {
+    if (best[c] < 0) continue;
+    point[c] = pixels.pixels[best[c]];
+    depth[c] = pixels.depth_m[best[c]];
   }
-  std::sort(found.begin(), found.end(), less);
-  if (static_cast<int>(found.size()) > max_tops) found.resize(max_tops);
-  for (const int i : found) tops.push_back(pixels.pixels[i]);
+  for (const std::size_t c : CellTops(cw, ch, point, depth, best, [&](std::size_t) { return radius_px; },
+                                      max_tops, kCell)) {
+    tops.push_back(point[c]);
+  }
   return tops;
 }
 
@@ -279,38 +299,13 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
     }
   }
   const double fx = map.intrinsics.fx;
-  std::vector<std::size_t> found;
-  for (int cy = 0; cy < ch; ++cy) {
-    for (int cx = 0; cx < cw; ++cx) {
-      const std::size_t i = static_cast<std::size_t>(cy) * cw + cx;
-      if (best[i].x < 0) continue;
-      const double radius_px = fx * top_radius_m / depth[i];
-      const int r = static_cast<int>(std::ceil(radius_px / kCell));
-      bool top = true;
-      for (int dy = -r; dy <= r && top; ++dy) {
-        const int y = cy + dy;
-        if (y < 0 || y >= ch) continue;
-        for (int dx = -r; dx <= r; ++dx) {
-          const int x = cx + dx;
-          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
-          const std::size_t j = static_cast<std::size_t>(y) * cw + x;
-          if (best[j].x < 0) continue;
-          const double du = best[j].x - best[i].x, dv = best[j].y - best[i].y;
-          if (du * du + dv * dv > radius_px * radius_px) continue;
-          if (depth[j] < depth[i] || (depth[j] == depth[i] && j < i)) {
-            top = false;
-            break;
-          }
-        }
-      }
-      if (top) found.push_back(i);
-    }
+  std::vector<int> rank(best.size());
+  std::iota(rank.begin(), rank.end(), 0);
+  for (const std::size_t c :
+       CellTops(cw, ch, best, depth, rank,
+                [&](std::size_t i) { return fx * top_radius_m / depth[i]; }, max_tops, kCell)) {
+    tops.push_back(best[c]);
   }
-  std::sort(found.begin(), found.end(), [&](std::size_t a, std::size_t b) {
-    return depth[a] != depth[b] ? depth[a] < depth[b] : a < b;
-  });
-  if (static_cast<int>(found.size()) > max_tops) found.resize(max_tops);
-  for (const std::size_t i : found) tops.push_back(best[i]);
   return tops;
 }
 
