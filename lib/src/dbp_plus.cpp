@@ -30,12 +30,12 @@ double MsSince(Clock::time_point start) {
 }
 
 // Why a candidate was dropped (the no_grasp message counts them).
-enum Blocked { kNoObject, kTooWide, kFinger, kPalm, kAvoided, kNumBlocked };
+enum Blocked { kNoObject, kTooWide, kFinger, kPalm, kAvoided, kOutside, kNumBlocked };
 
 // The object along one closing line: its run of pixels from the centre out to where the surface
 // drops edge_drop below its top, on both sides.
 struct Run {
-  int blocked = -1;                 // -1: found; else kNoObject or kTooWide
+  int blocked = -1;                 // -1: found; else kNoObject, kTooWide or kOutside
   double top_m = kInf;              // smallest obstacle depth along the run
   cv::Point2d lo_m, hi_m;           // lateral positions of the run's two end pixels
 };
@@ -45,7 +45,11 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
   Run run;
   const cv::Mat& depth = map.depth_m;
   const int cu = static_cast<int>(std::lround(c.x)), cv_ = static_cast<int>(std::lround(c.y));
-  if (cu < 0 || cv_ < 0 || cu >= depth.cols || cv_ >= depth.rows || !map.known.at<uint8_t>(cv_, cu)) {
+  if (cu < 0 || cv_ < 0 || cu >= depth.cols || cv_ >= depth.rows || !map.inside.at<uint8_t>(cv_, cu)) {
+    run.blocked = kOutside;
+    return run;
+  }
+  if (!map.known.at<uint8_t>(cv_, cu)) {
     run.blocked = kNoObject;
     return run;
   }
@@ -139,6 +143,48 @@ bool Before(const Option& a, const Option& b, double Option::*key) {
   return a.offset < b.offset;
 }
 
+// The local height maxima of a grid of cells (FindTops, FindSceneTops): cell i holds point[i]
+// (x < 0: empty) at depth[i], with rank[i] breaking ties (lower first). A cell is a top when no
+// other cell's point within radius_px(i) of its own is closer (or as close with a lower rank);
+// returns the tops' cell indices, closest first, at most max_tops.
+template <class Radius>
+std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& point,
+                                  const std::vector<float>& depth, const std::vector<int>& rank,
+                                  Radius radius_px, int max_tops, int cell) {
+  const auto before = [&](std::size_t a, std::size_t b) {
+    return depth[a] != depth[b] ? depth[a] < depth[b] : rank[a] < rank[b];
+  };
+  std::vector<std::size_t> found;
+  for (int cy = 0; cy < ch; ++cy) {
+    for (int cx = 0; cx < cw; ++cx) {
+      const std::size_t i = static_cast<std::size_t>(cy) * cw + cx;
+      if (point[i].x < 0) continue;
+      const double radius = radius_px(i);
+      const int r = static_cast<int>(std::ceil(radius / cell));
+      bool top = true;
+      for (int dy = -r; dy <= r && top; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= ch) continue;
+        for (int dx = -r; dx <= r; ++dx) {
+          const int x = cx + dx;
+          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
+          const std::size_t j = static_cast<std::size_t>(y) * cw + x;
+          if (point[j].x < 0) continue;
+          const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
+          if (du * du + dv * dv <= radius * radius && before(j, i)) {
+            top = false;
+            break;
+          }
+        }
+      }
+      if (top) found.push_back(i);
+    }
+  }
+  std::sort(found.begin(), found.end(), before);
+  if (static_cast<int>(found.size()) > max_tops) found.resize(max_tops);
+  return found;
+}
+
 }  // namespace
 
 void DbpPlusOptions::Validate() const {
@@ -209,39 +255,17 @@ std::vector<cv::Point> FindTops(const PixelSet& pixels, const Region& region, do
     int& b = best[static_cast<std::size_t>((p.y - v0) / kCell) * cw + (p.x - u0) / kCell];
     if (b < 0 || pixels.depth_m[i] < pixels.depth_m[b]) b = i;
   }
-  const auto less = [&](int a, int b) {
-    return pixels.depth_m[a] != pixels.depth_m[b] ? pixels.depth_m[a] < pixels.depth_m[b] : a < b;
-  };
-  const int r = static_cast<int>(std::ceil(radius_px / kCell));
-  std::vector<int> found;
-  for (int cy = 0; cy < ch; ++cy) {
-    for (int cx = 0; cx < cw; ++cx) {
-      const int i = best[static_cast<std::size_t>(cy) * cw + cx];
-      if (i < 0) continue;
-      const cv::Point& p = pixels.pixels[i];
-      bool top = true;
-      for (int dy = -r; dy <= r && top; ++dy) {
-        const int y = cy + dy;
-        if (y < 0 || y >= ch) continue;
-        for (int dx = -r; dx <= r; ++dx) {
-          const int x = cx + dx;
-          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
-          const int j = best[static_cast<std::size_t>(y) * cw + x];
-          if (j < 0) continue;
-          const cv::Point& q = pixels.pixels[j];
-          const double du = q.x - p.x, dv = q.y - p.y;
-          if (du * du + dv * dv <= radius_px * radius_px && less(j, i)) {
-            top = false;
-            break;
-          }
-        }
-      }
-      if (top) found.push_back(i);
-    }
+  std::vector<cv::Point> point(best.size(), cv::Point(-1, -1));
+  std::vector<float> depth(best.size(), 0.0f);
+  for (std::size_t c = 0; c < best.size(); ++c) {
+    if (best[c] < 0) continue;
+    point[c] = pixels.pixels[best[c]];
+    depth[c] = pixels.depth_m[best[c]];
   }
-  std::sort(found.begin(), found.end(), less);
-  if (static_cast<int>(found.size()) > max_tops) found.resize(max_tops);
-  for (const int i : found) tops.push_back(pixels.pixels[i]);
+  for (const std::size_t c : CellTops(cw, ch, point, depth, best, [&](std::size_t) { return radius_px; },
+                                      max_tops, kCell)) {
+    tops.push_back(point[c]);
+  }
   return tops;
 }
 
@@ -275,38 +299,13 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
     }
   }
   const double fx = map.intrinsics.fx;
-  std::vector<std::size_t> found;
-  for (int cy = 0; cy < ch; ++cy) {
-    for (int cx = 0; cx < cw; ++cx) {
-      const std::size_t i = static_cast<std::size_t>(cy) * cw + cx;
-      if (best[i].x < 0) continue;
-      const double radius_px = fx * top_radius_m / depth[i];
-      const int r = static_cast<int>(std::ceil(radius_px / kCell));
-      bool top = true;
-      for (int dy = -r; dy <= r && top; ++dy) {
-        const int y = cy + dy;
-        if (y < 0 || y >= ch) continue;
-        for (int dx = -r; dx <= r; ++dx) {
-          const int x = cx + dx;
-          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
-          const std::size_t j = static_cast<std::size_t>(y) * cw + x;
-          if (best[j].x < 0) continue;
-          const double du = best[j].x - best[i].x, dv = best[j].y - best[i].y;
-          if (du * du + dv * dv > radius_px * radius_px) continue;
-          if (depth[j] < depth[i] || (depth[j] == depth[i] && j < i)) {
-            top = false;
-            break;
-          }
-        }
-      }
-      if (top) found.push_back(i);
-    }
+  std::vector<int> rank(best.size());
+  std::iota(rank.begin(), rank.end(), 0);
+  for (const std::size_t c :
+       CellTops(cw, ch, best, depth, rank,
+                [&](std::size_t i) { return fx * top_radius_m / depth[i]; }, max_tops, kCell)) {
+    tops.push_back(best[c]);
   }
-  std::sort(found.begin(), found.end(), [&](std::size_t a, std::size_t b) {
-    return depth[a] != depth[b] ? depth[a] < depth[b] : a < b;
-  });
-  if (static_cast<int>(found.size()) > max_tops) found.resize(max_tops);
-  for (const std::size_t i : found) tops.push_back(best[i]);
   return tops;
 }
 
@@ -321,7 +320,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const double fx = k.fx;
 
   auto t = Clock::now();
-  const ObstacleMap map = MakeObstacleMap(depth_m, k, input.workspace, fo);
+  const ObstacleMap map = MakeObstacleMap(depth_m, k, input.workspace, fo, input.background_m);
   diag.ddi_m = ComputeDdi(depth_m, options.ddi);
   result.timing_ms["ddi"] = MsSince(t);
 
@@ -372,7 +371,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const double margin = options.modifier.margin_m;
   const double need_extra = fixed > 0.0 ? 0.0 : margin;
   const double max_grip = options.reach.max_grip_depth_m;
-  int blocked[kNumBlocked] = {0, 0, 0, 0, 0};
+  int blocked[kNumBlocked] = {};
   int num_candidates = 0, clusters_with_grasp = 0, clusters_examined = 0;
   std::vector<Option> chosen;
   for (const int gi : order) {
@@ -421,10 +420,13 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
           const cv::Point2d center = 0.5 * (run.lo_m + run.hi_m);
           const GripperRects rects = MakeGripperRects(fo, center, dir, opening);
           const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
-          // Palm: its underside (tips - finger length) stays palm_clearance above everything.
+          // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
+          // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
+          // palm while another pixel of the cell, as close, lies inside (the property test finds
+          // such palms on tall neighbours' edges).
           const double palm = MinDepthUnder(map, rects.palm, 0.0, top + fo.finger_length_m,
                                             floor_needed - fo.finger_length_m + fo.palm_clearance_m,
-                                            true);
+                                            false);
           // The object's own pixels lie under the palm; a coarse cell may miss them at the edge.
           const double palm_limit = std::min(palm, top) + fo.finger_length_m - fo.palm_clearance_m;
           if (palm_limit < floor_needed) {
@@ -500,14 +502,16 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   if (chosen.empty()) {
     std::ostringstream os;
     os << "no DBP+ candidate of the " << clusters_examined
-       << " clusters and scene tops examined clears: of "
-       << num_candidates << " candidates, " << blocked[kFinger]
+       << " clusters and scene tops examined clears: of " << num_candidates << " candidates, "
+       << blocked[kFinger]
        << " were blocked under a finger (a surface less than footprint.finger_clearance_m = "
        << fo.finger_clearance_m << " m below the tips at dbp_plus.min_grip_m = " << po.min_grip_m
-       << " m of grip), " << blocked[kPalm] << " under the palm, " << blocked[kTooWide]
+       << " m of grip), " << blocked[kPalm] << " under the palm, " << blocked[kOutside]
+       << " had their centre outside the workspace, " << blocked[kTooWide]
        << " were wider than the opening or had no edge in the image, " << blocked[kNoObject]
-       << " had no object (or one narrower than dbp_plus.min_extent_m) under the centre, " << blocked[kAvoided] << " lay in one of the "
-       << input.avoid.size() << " places to avoid";
+       << " had no object (or one narrower than dbp_plus.min_extent_m) under the centre, "
+       << blocked[kAvoided] << " lay in one of the " << input.avoid.size()
+       << " places to avoid";
     result.status = PlanStatus::kNoGrasp;
     result.message = os.str();
     result.grasps.clear();

@@ -2,6 +2,7 @@
 // images built here.
 #include "dbp/footprint.h"
 
+#include <cctype>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -98,10 +99,62 @@ TEST(FootprintOptions, ImpossibleGrippersAreRefusedByNameWithTheValue) {
   EXPECT_NE(m.find("footprint.finger_length_m"), std::string::npos) << m;
 }
 
-TEST(ObstacleMap, NoReadingAndOutsideTheWorkspaceAreObstaclesAtTheRim) {
+// Every size, fed NaN, a negative value or zero, is refused with its own name and the value; so
+// are the three grippers that cannot be built (a finger as thick as the stroke, a palm shorter
+// than the fully open fingers, a palm narrower than a pad) and bad clearances.
+TEST(FootprintOptions, EveryBadFieldIsNamedWithItsValue) {
+  struct Case {
+    const char* field;
+    double FootprintOptions::*member;
+    double value;
+    const char* shown;  // how the value appears in the message
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const Case cases[] = {
+      {"stroke_m", &FootprintOptions::stroke_m, nan, "nan"},
+      {"stroke_m", &FootprintOptions::stroke_m, -0.085, "-0.085"},
+      {"finger_width_m", &FootprintOptions::finger_width_m, nan, "nan"},
+      {"finger_width_m", &FootprintOptions::finger_width_m, 0.0, "got 0"},
+      {"finger_thickness_m", &FootprintOptions::finger_thickness_m, nan, "nan"},
+      {"finger_thickness_m", &FootprintOptions::finger_thickness_m, -0.01, "-0.01"},
+      {"finger_thickness_m", &FootprintOptions::finger_thickness_m, 0.085, "0.085"},  // = stroke
+      {"finger_length_m", &FootprintOptions::finger_length_m, nan, "nan"},
+      {"finger_length_m", &FootprintOptions::finger_length_m, -0.06, "-0.06"},
+      {"palm_length_m", &FootprintOptions::palm_length_m, nan, "nan"},
+      {"palm_length_m", &FootprintOptions::palm_length_m, -0.115, "-0.115"},
+      // Narrower than the open fingers: 0.085 + 2 x 0.010 = 0.105 > 0.104.
+      {"palm_length_m", &FootprintOptions::palm_length_m, 0.104, "0.104"},
+      {"palm_width_m", &FootprintOptions::palm_width_m, nan, "nan"},
+      {"palm_width_m", &FootprintOptions::palm_width_m, 0.021, "0.021"},  // < a 22 mm pad
+      {"finger_clearance_m", &FootprintOptions::finger_clearance_m, -0.001, "-0.001"},
+      {"palm_clearance_m", &FootprintOptions::palm_clearance_m, nan, "nan"},
+      {"palm_clearance_m", &FootprintOptions::palm_clearance_m, 0.2, "0.2"},
+      {"rim_depth_m", &FootprintOptions::rim_depth_m, nan, "nan"},
+  };
+  for (const Case& c : cases) {
+    FootprintOptions o;
+    o.*c.member = c.value;
+    const std::string m = Thrown([&] { o.Validate(); });
+    EXPECT_NE(m.find(std::string("footprint.") + c.field), std::string::npos) << m;
+    EXPECT_NE(m.find(c.shown), std::string::npos) << c.field << " = " << c.value << ": " << m;
+  }
+  // Through the planner too, before any pixel is read.
+  PlanInput in;
+  in.depth_m = FlatDepth(kW, kH, 0.7f);
+  in.intrinsics = TestIntrinsics(kW, kH);
+  PlannerOptions o;
+  o.method = Method::kDbpPlus;
+  o.footprint.palm_length_m = 0.1;
+  const std::string m = Thrown([&] { Plan(in, o); });
+  EXPECT_NE(m.find("footprint.palm_length_m"), std::string::npos) << m;
+  EXPECT_NE(m.find("0.1"), std::string::npos) << m;
+}
+
+TEST(ObstacleMap, OutsideTheWorkspaceAndOpenHolesAreObstaclesAtTheRim) {
   cv::Mat depth = FlatDepth(kW, kH, 0.8f);
-  depth.at<float>(100, 100) = 0.0f;
-  depth.at<float>(101, 100) = std::nanf("");
+  depth.at<float>(100, 100) = 0.0f;   // a hole that leaves the workspace (its edge is row 50)
+  for (int v = 40; v <= 101; ++v) depth.at<float>(v, 100) = v % 2 ? 0.0f : std::nanf("");
+  depth.at<float>(300, 0) = 0.0f;     // a hole at the image's border
   depth.at<float>(10, 10) = 0.9f;  // outside the workspace, deeper than the rim
   depth.at<float>(11, 10) = 0.4f;  // outside the workspace, above the rim
   Workspace ws;
@@ -111,16 +164,84 @@ TEST(ObstacleMap, NoReadingAndOutsideTheWorkspaceAreObstaclesAtTheRim) {
   const ObstacleMap map = Map(depth, o, ws);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(100, 100), 0.5f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(101, 100), 0.5f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(300, 0), 0.5f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(10, 10), 0.5f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(11, 10), 0.4f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(200, 200), 0.8f);
   EXPECT_EQ(map.known.at<uint8_t>(200, 200), 1);
   EXPECT_EQ(map.known.at<uint8_t>(100, 100), 0);
   EXPECT_EQ(map.known.at<uint8_t>(10, 10), 0);
+  EXPECT_EQ(map.inside.at<uint8_t>(10, 10), 0);
+  EXPECT_EQ(map.inside.at<uint8_t>(100, 100), 1);
   // The wall outside stands where the camera saw it: its lateral depth is the reading.
   EXPECT_FLOAT_EQ(map.lateral_m.at<float>(10, 10), 0.9f);
   EXPECT_FLOAT_EQ(map.lateral_m.at<float>(100, 100), 0.5f);
-  EXPECT_EQ(map.num_no_reading, 2);
+  EXPECT_EQ(map.num_no_reading, 63);
+}
+
+// A hole that readings enclose inside the workspace is a shadow beside a depth edge or a dropout
+// on one surface: the surface there is the deepest reading on its border.
+TEST(ObstacleMap, EnclosedHolesTakeTheDeepestReadingOnTheirBorder) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.8f);
+  AddBoxTop(depth, 200, 200, 260, 260, 0.6f);   // a block on the floor
+  AddBoxTop(depth, 260, 210, 266, 250, 0.0f);   // its shadow on the floor beside it
+  AddBoxTop(depth, 220, 220, 224, 224, 0.0f);   // a dropout on its top
+  FootprintOptions o;
+  o.rim_depth_m = 0.5;
+  const ObstacleMap map = Map(depth, o);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(230, 262), 0.8f);
+  EXPECT_FLOAT_EQ(map.lateral_m.at<float>(230, 262), 0.8f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(221, 221), 0.6f);
+  EXPECT_EQ(map.known.at<uint8_t>(230, 262), 0);
+  EXPECT_EQ(map.known.at<uint8_t>(221, 221), 0);
+}
+
+// A patch of readings that holes surround and that is smaller than a finger pad (22 x 10 mm) is
+// flying or specular pixels: it becomes part of the hole. A patch larger than a pad stays.
+TEST(ObstacleMap, SpecklesSmallerThanAPadInsideAHoleAreNoSurface) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.8f);
+  AddMetricBox(depth, 0.0, 0.0, 0.12, 0.12, 0.8f, 0.0f);       // a hole 120 mm wide
+  AddMetricBox(depth, -0.012, 0.0, 0.012, 0.012, 0.4f);         // 144 mm^2 at 0.4 m
+  AddMetricBox(depth, 0.015, 0.0, 0.02, 0.02, 0.4f);            // 400 mm^2 at 0.4 m
+  FootprintOptions o;
+  o.rim_depth_m = 0.5;
+  const ObstacleMap map = Map(depth, o);
+  const int v = static_cast<int>(std::lround(V(0.0, 0.4)));
+  const int speck = static_cast<int>(std::lround(U(-0.012, 0.4)));
+  const int patch = static_cast<int>(std::lround(U(0.015, 0.4)));
+  EXPECT_EQ(map.known.at<uint8_t>(v, speck), 0);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(v, speck), 0.8f);  // the hole's border: the floor
+  EXPECT_EQ(map.known.at<uint8_t>(v, patch), 1);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(v, patch), 0.4f);
+  // The same speck touching the floor (no hole about it) is a surface.
+  cv::Mat on_floor = FlatDepth(kW, kH, 0.8f);
+  AddMetricBox(on_floor, -0.012, 0.0, 0.012, 0.012, 0.4f);
+  EXPECT_EQ(Map(on_floor, o).known.at<uint8_t>(v, speck), 1);
+}
+
+TEST(ObstacleMap, EstimatesTheRimFromTheEmptyContainer) {
+  // An empty bin: floor at 0.8 m, walls rising to a rim at 0.55 m around it.
+  cv::Mat background = FlatDepth(kW, kH, 0.8f);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) {
+      const int edge = std::min({u, v, kW - 1 - u, kH - 1 - v});
+      if (edge < 60) background.at<float>(v, u) = 0.55f + 0.25f * edge / 60.0f;
+    }
+  }
+  cv::Mat depth = background.clone();
+  AddBoxTop(depth, 300, 200, 340, 260, 0.7f);
+  const ObstacleMap map =
+      MakeObstacleMap(depth, TestIntrinsics(kW, kH), Workspace(), FootprintOptions(), background);
+  // The 5 % of the background's readings closest to the camera: the walls' outer 7 px (15,360 of
+  // the 307,200 pixels), 0.55 + 0.25 x 7 / 60 = 0.579 m; give it 10 px. The median would be
+  // the floor.
+  EXPECT_GE(map.rim_depth_m, 0.55);
+  EXPECT_LE(map.rim_depth_m, 0.55 + 0.25 * 10 / 60.0);
+  const std::string m = Thrown([&] {
+    MakeObstacleMap(depth, TestIntrinsics(kW, kH), Workspace(), FootprintOptions(),
+                    cv::Mat(10, 10, CV_32FC1, cv::Scalar(0.8f)));
+  });
+  EXPECT_NE(m.find("background"), std::string::npos) << m;
 }
 
 TEST(ObstacleMap, EstimatesTheRimFromTheReadingsOutsideTheWorkspace) {
@@ -199,13 +320,19 @@ TEST(CheckFootprint, FingersAndPalmSeeTheirOwnObstacles) {
     EXPECT_NEAR(c.palm_floor_m, 0.52, 1e-6);
   }
   {
-    // Pixels with no reading under a finger are obstacles at the rim.
+    // Pixels with no reading under a finger: an obstacle at the rim when the hole leaves the
+    // workspace, at the floor when the floor encloses it.
     cv::Mat d = depth.clone();
     // (The obstacle stands where the pixels' rays cross the rim depth.)
     AddMetricBox(d, -0.035, 0.0, 0.004, 0.004, 0.5f, 0.0f);
     FootprintOptions rim = o;
     rim.rim_depth_m = 0.5;
-    EXPECT_FALSE(CheckFootprint(Map(d, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
+    EXPECT_TRUE(CheckFootprint(Map(d, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
+    Workspace ws;  // the hole's last column is the workspace's first
+    ws.roi = cv::Rect(static_cast<int>(std::floor(U(-0.035 + 0.002, 0.5))), 0,
+                      kW - static_cast<int>(std::floor(U(-0.035 + 0.002, 0.5))), kH);
+    EXPECT_FALSE(
+        CheckFootprint(Map(d, rim, ws), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
     EXPECT_TRUE(CheckFootprint(Map(depth, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).Clear());
   }
 }
@@ -299,46 +426,112 @@ TEST(DbpPlus, GraspsALoneBlockAcrossItsNarrowSideAtTheRightDepth) {
   EXPECT_EQ(ParseMethod("dbp+"), Method::kDbpPlus);
 }
 
-// The property of the issue: a grasp whose finger or palm footprint overlaps a surface above its
-// finger tips (by the clearances) is never ranked first. Random scenes of boxes of random sizes
-// and heights; every ranked-first DBP+ grasp is checked at full resolution. DBP's first grasps on
-// the same scenes are checked too, to show that the scenes do hold such collisions.
-TEST(DbpPlus, PropertyTheFirstGraspNeverOverlapsASurfaceAboveItsTips) {
-  std::mt19937_64 rng(test::TestSeed(20240610));
-  const int iterations = test::TestIterations(25);
-  int plus_planned = 0, dbp_colliding = 0;
-  for (int i = 0; i < iterations; ++i) {
-    auto u = [&] { return test::Uniform01(rng); };
-    cv::Mat depth = FlatDepth(kW, kH, 0.75f);
-    const int boxes = 3 + static_cast<int>(rng() % 8);
-    for (int b = 0; b < boxes; ++b) {
-      AddMetricBox(depth, -0.15 + 0.3 * u(), -0.1 + 0.2 * u(), 0.02 + 0.08 * u(),
-                   0.02 + 0.1 * u(), static_cast<float>(0.55 + 0.17 * u()));
+// The reference of the property test, by brute force over every pixel and written from the
+// gripper's description, not from footprint.cpp: the closest surface point (the pixel's reading,
+// back-projected with the intrinsics) under each finger's and under the palm's lateral rectangle
+// of a grasp. Every pixel of the frames below has a reading and the workspace is the whole image,
+// so the surface is exactly what the camera sees.
+struct Floors {
+  double finger_m = std::numeric_limits<double>::infinity();
+  double palm_m = std::numeric_limits<double>::infinity();
+};
+Floors BruteForceFloors(const cv::Mat& depth, const Intrinsics& k, const FootprintOptions& o,
+                        const Grasp& g) {
+  const double cx = g.p_CG.x(), cy = g.p_CG.y();
+  const double ax = std::cos(g.angle_deg * M_PI / 180.0), ay = std::sin(g.angle_deg * M_PI / 180.0);
+  const double finger_at = 0.5 * g.width_m + 0.5 * o.finger_thickness_m;  // centre, along
+  Floors f;
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      const double d = depth.at<float>(v, u);
+      const double x = (u - k.cx) / k.fx * d - cx, y = (v - k.cy) / k.fy * d - cy;
+      const double along = x * ax + y * ay, across = -x * ay + y * ax;
+      if (std::abs(across) <= 0.5 * o.finger_width_m &&
+          std::abs(std::abs(along) - finger_at) <= 0.5 * o.finger_thickness_m) {
+        f.finger_m = std::min(f.finger_m, d);
+      }
+      if (std::abs(across) <= 0.5 * o.palm_width_m && std::abs(along) <= 0.5 * o.palm_length_m) {
+        f.palm_m = std::min(f.palm_m, d);
+      }
     }
-    SCOPED_TRACE(i);
+  }
+  return f;
+}
+
+// A random pile: 3-12 boxes (rotated, 20-110 x 15-80 mm at 0.6 m) and lying cylinders (radius
+// 15-35 mm), tops between 0.52 and 0.73 m, on a floor at 0.75 m; tall neighbours beside low
+// objects are common, so descents that hit something are too.
+cv::Mat RandomPile(std::mt19937_64& rng) {
+  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * test::Uniform01(rng); };
+  cv::Mat depth = FlatDepth(kW, kH, 0.75f);
+  const int objects = 3 + static_cast<int>(rng() % 10);
+  for (int i = 0; i < objects; ++i) {
+    const double cu = uniform(140, 500), cv_ = uniform(100, 380);
+    if (rng() % 3 == 0) {
+      const double r = uniform(0.015, 0.035), axis = uniform(0.52, 0.73) + r;
+      const int half = static_cast<int>(uniform(25, 90));
+      cv::Mat cyl = FlatDepth(kW, kH, 10.0f);
+      AddLyingCylinder(cyl, std::max(0, static_cast<int>(cu) - half),
+                       std::min(kW, static_cast<int>(cu) + half), cv_, axis, r, kFx);
+      cv::min(depth, cyl, depth);
+    } else {
+      cv::Mat box = FlatDepth(kW, kH, 10.0f);
+      test::AddRotatedBoxTop(box, cu, cv_, uniform(20, 110), uniform(15, 80), uniform(0, 180),
+                             static_cast<float>(uniform(0.52, 0.73)));
+      cv::min(depth, box, depth);
+    }
+  }
+  return depth;
+}
+
+// The property of the issue: a grasp whose finger or palm footprint overlaps a surface above its
+// finger tips (by the clearances) is never ranked first; here no grasp DBP+ returns does. Each
+// is checked against the brute-force reference above. DBP's first grasps on the same scenes are
+// checked too, to show that the scenes do hold such collisions (else the property is vacuous).
+// DBP_TEST_SEED and DBP_TEST_ITERATIONS change the sweep.
+TEST(DbpPlus, PropertyNoGraspOverlapsASurfaceAboveItsTips) {
+  const uint64_t seed = test::TestSeed(20240610);
+  const int iterations = test::TestIterations(150);
+  const Intrinsics k = TestIntrinsics(kW, kH);
+  int plus_planned = 0, plus_grasps = 0, dbp_colliding = 0;
+  for (int i = 0; i < iterations; ++i) {
+    std::mt19937_64 rng(seed + static_cast<uint64_t>(i));
+    const cv::Mat depth = RandomPile(rng);
+    SCOPED_TRACE("seed " + std::to_string(seed + i));
     for (const Method m : {Method::kDbpPlus, Method::kDbp}) {
       PlannerOptions o = PlusOptions();
       o.method = m;
+      o.filter.keep_fraction = i % 2 == 0 ? 0.05 : 0.2;
       const PlanResult r = Plan(Input(depth), o);
       if (r.status != PlanStatus::kOk) continue;
-      const Grasp& g = r.grasps.front();
-      const FootprintCheck c =
-          CheckFootprint(Map(depth), o.footprint, {g.p_CG.x(), g.p_CG.y()},
-                         {g.R_CG(0, 0), g.R_CG(1, 0)}, std::min(g.width_m, o.footprint.stroke_m),
-                         g.reach_depth_m);
-      if (m == Method::kDbpPlus) {
-        ++plus_planned;
-        EXPECT_TRUE(c.fingers_clear) << "finger floor " << c.finger_floor_m << " tips "
-                                     << g.reach_depth_m;
-        EXPECT_TRUE(c.palm_clear) << "palm floor " << c.palm_floor_m << " tips "
-                                  << g.reach_depth_m;
-      } else {
-        dbp_colliding += !c.Clear();
+      if (m == Method::kDbp) {
+        const Floors f = BruteForceFloors(depth, k, o.footprint, r.grasps.front());
+        const double tips = r.grasps.front().reach_depth_m;
+        dbp_colliding += f.finger_m < tips + o.footprint.finger_clearance_m ||
+                         f.palm_m < tips - o.footprint.finger_length_m + o.footprint.palm_clearance_m;
+        continue;
+      }
+      ++plus_planned;
+      for (std::size_t rank = 0; rank < r.grasps.size(); ++rank) {
+        const Grasp& g = r.grasps[rank];
+        ++plus_grasps;
+        const Floors f = BruteForceFloors(depth, k, o.footprint, g);
+        // 1 um: the reach is computed from a floor and sits at the limit, up to float rounding.
+        constexpr double kTol = 1e-6;
+        EXPECT_GE(f.finger_m + kTol, g.reach_depth_m + o.footprint.finger_clearance_m)
+            << "rank " << rank << ": a finger meets a surface at " << f.finger_m << " m, tips at "
+            << g.reach_depth_m << " m";
+        EXPECT_GE(f.palm_m + kTol,
+                  g.reach_depth_m - o.footprint.finger_length_m + o.footprint.palm_clearance_m)
+            << "rank " << rank << ": the palm meets a surface at " << f.palm_m
+            << " m, its underside at " << g.reach_depth_m - o.footprint.finger_length_m << " m";
       }
     }
   }
   EXPECT_GE(plus_planned, iterations * 3 / 4);
-  EXPECT_GT(dbp_colliding, 0) << "the scenes hold no collision for DBP: the property is vacuous";
+  EXPECT_GT(dbp_colliding, iterations / 10)
+      << "the scenes hold few collisions for DBP: the property is nearly vacuous";
+  RecordProperty("dbp_plus_grasps_checked", plus_grasps);
 }
 
 TEST(DbpPlus, FailureMemorySkipsToTheNextGraspAndSaysWhenAllAreAvoided) {
@@ -381,6 +574,52 @@ TEST(DbpPlus, NoGraspSaysWhatBlockedTheCandidates) {
   ASSERT_EQ(r.status, PlanStatus::kNoGrasp) << r.grasps.front().p_CG.transpose();
   EXPECT_NE(r.message.find("under the palm"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("under a finger"), std::string::npos) << r.message;
+}
+
+// The counts of a no_grasp message, by the words that follow each number.
+int CountBefore(const std::string& message, const std::string& words) {
+  const std::size_t at = message.find(words);
+  if (at == std::string::npos || at < 2) return -1;
+  std::size_t start = at - 1;  // the space before the words
+  while (start > 0 && std::isdigit(static_cast<unsigned char>(message[start - 1]))) --start;
+  return std::stoi(message.substr(start, at - 1 - start));
+}
+
+TEST(DbpPlus, NoGraspCountsEveryCandidateOnceByWhatBlockedIt) {
+  // A ring (a 100 mm square frame 20 mm wide, top 0.60 m, floor 0.70 m) and a workspace mask that
+  // is the ring itself: the cluster's centroid lies in the ring's middle, outside the workspace;
+  // the ring's own candidates are 20 mm wide and the fingers land outside the workspace, which
+  // is an obstacle at the rim (0.60 m, the ring's top): nothing clears.
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, 0.0, 0.0, 0.1, 0.1, 0.6f);
+  AddMetricBox(depth, 0.0, 0.0, 0.06, 0.06, 0.7f);
+  PlanInput in = Input(depth);
+  in.workspace.mask = cv::Mat(kH, kW, CV_8UC1);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) in.workspace.mask.at<uint8_t>(v, u) = depth.at<float>(v, u) < 0.65f;
+  }
+  PlannerOptions o = PlusOptions();
+  o.filter.keep_fraction = 1.0;
+  o.footprint.rim_depth_m = 0.6;
+  const PlanResult r = Plan(in, o);
+  ASSERT_EQ(r.status, PlanStatus::kNoGrasp) << r.grasps.front().p_CG.transpose();
+  EXPECT_TRUE(r.grasps.empty());
+  const std::string& m = r.message;
+  const int total = CountBefore(m, "candidates, ");
+  const int finger = CountBefore(m, "were blocked under a finger");
+  const int palm = CountBefore(m, "under the palm");
+  const int outside = CountBefore(m, "had their centre outside the workspace");
+  const int wide = CountBefore(m, "were wider than the opening");
+  const int none = CountBefore(m, "had no object");
+  const int avoided = CountBefore(m, "lay in one of the");
+  ASSERT_TRUE(total > 0 && finger >= 0 && palm >= 0 && outside >= 0 && wide >= 0 && none >= 0 &&
+              avoided >= 0)
+      << m;
+  EXPECT_EQ(finger + palm + outside + wide + none + avoided, total) << m;
+  // The centroid with its n angles and 3 offsets at least.
+  EXPECT_GE(outside, o.candidates.num_angles) << m;
+  EXPECT_GT(finger, 0) << m;
+  EXPECT_EQ(avoided, 0) << m;
 }
 
 TEST(DbpPlus, BadOptionsAreRefusedByName) {
