@@ -285,6 +285,48 @@ TEST(JsonTest, MalformedDocumentsNameTheField) {
   }
 }
 
+TEST(JsonTest, OptionalFieldsAndWhatAMissingFieldShouldHaveBeen) {
+  json doc = ToJson(MakeResult(), Method::kDbp);
+  for (json& g : doc["grasps"]) {
+    g.erase("cluster_id");
+    g.erase("score");
+  }
+  const PlanResult r = PlanResultFromJson(doc);
+  ASSERT_FALSE(r.grasps.empty());
+  EXPECT_EQ(r.grasps[0].cluster_id, -1);
+  EXPECT_EQ(r.grasps[0].score, kInf);
+  const json erase = json(json::value_t::discarded);
+  ExpectBadField("/grasps/0/center_px", erase, "grasps[0].center_px",
+                 "missing (expected [u, v] in pixels)");
+  ExpectBadField("/grasps/0/rotation", erase, "grasps[0].rotation", "missing (expected R_CG");
+}
+
+TEST(JsonTest, TheCollectingReaderListsEveryProblemInOrder) {
+  json doc = ToJson(MakeResult(), Method::kDbp);
+  doc["message"] = 1;
+  doc["grasps"][0]["angle_deg"] = "steep";
+  doc["grasps"][1].erase("width_m");
+  std::vector<std::string> problems;
+  PlanResultFromJson(doc, &problems);
+  ASSERT_EQ(problems.size(), 3u);
+  EXPECT_EQ(problems[0].rfind("message: expected a string", 0), 0u) << problems[0];
+  EXPECT_EQ(problems[1].rfind("grasps[0].angle_deg: expected a number", 0), 0u) << problems[1];
+  EXPECT_EQ(problems[2].rfind("grasps[1].width_m: missing", 0), 0u) << problems[2];
+  // The throwing reader reports the first of them.
+  try {
+    PlanResultFromJson(doc);
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), problems[0]);
+  }
+  // A flood of problems is cut short.
+  json many = {{"status", "ok"}, {"grasps", json::array()}};
+  for (int i = 0; i < 200; ++i) many["grasps"].push_back(json::object());
+  problems.clear();
+  PlanResultFromJson(many, &problems);
+  EXPECT_EQ(problems.size(), kMaxPlanJsonProblems + 1);
+}
+
 TEST(JsonTest, RealPlanRoundTrips) {
   cv::Mat depth = test::FlatDepth(160, 120, 0.8f);
   test::AddBoxTop(depth, 40, 30, 70, 90, 0.7f);

@@ -19,7 +19,9 @@
 // null.
 #pragma once
 
+#include <cstddef>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -31,13 +33,25 @@ namespace dbp {
 nlohmann::json ToJson(const PlanResult& result, Method method);
 
 /// Reads back the grasps and status of a JSON result (e.g. from an external planner). Throws
-/// std::invalid_argument naming the field (e.g. "grasps[0].center_px") for a malformed document.
-/// Required: "status" and "grasps"; per grasp "cluster_id", "center_px", "angle_deg", "width_px",
-/// "width_m", "reach_depth_m", "position_m", "rotation" (a rotation matrix within 1e-6) and
-/// "score". Optional: "message", "timing_ms", per grasp "angle_index" (default -1) and "terms"
-/// (default-constructed CostTerms; inside it every key is optional). A null "score", "terms.e"
-/// or "terms.w_c" reads as +inf, any other null cost term as NaN. Other keys ("method", "image",
-/// "counts", "rank") are ignored; diagnostics stay empty.
+/// std::invalid_argument naming the field and what was expected (e.g. "grasps[0].center_px:
+/// missing (expected [u, v] in pixels)") for a malformed document: the first problem the
+/// collecting overload below finds.
+/// Required: "status" and "grasps"; per grasp "center_px", "angle_deg", "width_px", "width_m",
+/// "reach_depth_m", "position_m" and "rotation" (a rotation matrix within 1e-6).
+/// Optional: "message", "timing_ms", per grasp "score" (default +inf, as null), "cluster_id"
+/// (default -1: not from a cluster), "angle_index" (default -1) and "terms" (default-constructed CostTerms; inside it every key is
+/// optional). A null "score", "terms.e" or "terms.w_c" reads as +inf, any other null cost term
+/// as NaN. Other keys ("method", "image", "counts", "rank") are ignored; diagnostics stay empty.
+/// docs/plan-answer.schema.json is the same schema as a JSON Schema.
 PlanResult PlanResultFromJson(const nlohmann::json& document);
+
+/// At most this many problems are listed by the collecting reader (then one line saying that
+/// more were left out).
+constexpr std::size_t kMaxPlanJsonProblems = 50;
+
+/// The same reader, but it never throws: every problem is appended to `problems` (each
+/// "field: what was expected, got ...", in document order) and the fields that could be read are
+/// returned. The document is valid iff no problem was added.
+PlanResult PlanResultFromJson(const nlohmann::json& document, std::vector<std::string>* problems);
 
 }  // namespace dbp
