@@ -38,14 +38,66 @@ using namespace internal;
 // ---------------------------------------------------------------------------------------------
 // Command-line values
 
+namespace {
+
+// The length of a NAME at the start of `text` that is followed by '=' (0 if there is none):
+// a lower-case letter, then lower-case letters, digits, '.' and '-'.
+std::size_t NameBeforeEquals(const std::string& text) {
+  if (text.empty() || !(text[0] >= 'a' && text[0] <= 'z')) return 0;
+  std::size_t i = 1;
+  while (i < text.size() && ((text[i] >= 'a' && text[i] <= 'z') ||
+                             (text[i] >= '0' && text[i] <= '9') || text[i] == '.' ||
+                             text[i] == '-')) {
+    ++i;
+  }
+  return i < text.size() && text[i] == '=' ? i : 0;
+}
+
+bool IsAutomaticName(const std::string& name) {
+  static const std::string kPrefix = "external-";
+  return name.compare(0, kPrefix.size(), kPrefix) == 0 && name.size() > kPrefix.size() &&
+         name.find_first_not_of("0123456789", kPrefix.size()) == std::string::npos;
+}
+
+void ValidateExternalName(const std::string& name, const std::string& text,
+                          const std::string& field) {
+  if (name.size() > kMaxExternalNameBytes) {
+    throw std::invalid_argument(field + ": the external planner's name '" + name + "' has " +
+                                std::to_string(name.size()) + " bytes, at most " +
+                                std::to_string(kMaxExternalNameBytes) + " are allowed");
+  }
+  bool is_method = true;
+  try {
+    ParseMethod(name, field);
+  } catch (const std::invalid_argument&) {
+    is_method = false;
+  }
+  if (is_method || name == kOracleMethod || name == "external" || IsAutomaticName(name)) {
+    throw std::invalid_argument(field + ": '" + text + "': the name '" + name +
+                                "' is taken (method names, oracle, external and external-<i> "
+                                "are reserved); choose another");
+  }
+}
+
+}  // namespace
+
 MethodSpec ParseMethodSpec(const std::string& text, const std::string& field) {
   MethodSpec spec;
   spec.name = text;
+  spec.text = text;
   static const std::string kExternal = "external:";
   if (text.compare(0, kExternal.size(), kExternal) == 0) {
     spec.external = true;
+    spec.name.clear();
     spec.command = text.substr(kExternal.size());
+    const std::size_t name_bytes = NameBeforeEquals(spec.command);
+    if (name_bytes > 0) {
+      spec.name = spec.command.substr(0, name_bytes);
+      spec.command = spec.command.substr(name_bytes + 1);
+      ValidateExternalName(spec.name, text, field);
+    }
     ValidateExternalCommand(spec.command, field);
+    spec.uses_config = spec.command.find("{config}") != std::string::npos;
     return spec;
   }
   if (text == kOracleMethod) {
@@ -59,6 +111,30 @@ MethodSpec ParseMethodSpec(const std::string& text, const std::string& field) {
                                 " or external:'COMMAND')");
   }
   return spec;
+}
+
+std::vector<MethodSpec> ResolveMethodSpecs(const std::vector<std::string>& texts,
+                                           const std::string& field) {
+  std::vector<MethodSpec> specs;
+  std::set<std::string> seen;
+  int unnamed = 0;
+  for (const std::string& text : texts) {
+    if (!seen.insert(text).second) {
+      throw std::invalid_argument(field + ": '" + text + "' given twice");
+    }
+    MethodSpec spec = ParseMethodSpec(text, field);
+    if (spec.external && spec.name.empty()) spec.name = "external-" + std::to_string(++unnamed);
+    specs.push_back(std::move(spec));
+  }
+  std::map<std::string, std::string> names;
+  for (const MethodSpec& spec : specs) {
+    const auto [it, fresh] = names.emplace(spec.name, spec.text);
+    if (!fresh) {
+      throw std::invalid_argument(field + ": two planners are named '" + spec.name + "': '" +
+                                  it->second + "' and '" + spec.text + "'");
+    }
+  }
+  return specs;
 }
 
 SeedRange ParseSeedRange(const std::string& text, const std::string& field) {
@@ -128,11 +204,7 @@ std::vector<uint64_t> ShardSeeds(const SeedRange& range, const Shard& shard) {
 void SweepOptions::Validate() const {
   if (scenario.empty()) throw std::invalid_argument("--scenario: must not be empty");
   if (methods.empty()) throw std::invalid_argument("--method: give at least one planner");
-  std::set<std::string> seen;
-  for (const std::string& m : methods) {
-    ParseMethodSpec(m, "--method");
-    if (!seen.insert(m).second) throw std::invalid_argument("--method: '" + m + "' given twice");
-  }
+  ResolveMethodSpecs(methods, "--method");
   std::set<std::string> modes;
   for (const std::string& g : gmm_modes) {
     ParseGmmMode(g, "--gmm");
@@ -187,6 +259,21 @@ std::string DefaultPlannerConfigPath(const Scenario& scenario) {
   return fs::is_regular_file(path, ec) ? path.string() : std::string();
 }
 
+PlannerOptions ScenarioPlannerOptions(const Scenario& scenario, const std::string& config_path,
+                                      std::string* config_source) {
+  PlannerOptions planner;
+  if (!scenario.planner_yaml.empty()) {
+    const std::string where =
+        (scenario.source.empty() ? scenario.name : scenario.source) + " (planner section)";
+    planner = ParsePlannerConfig(scenario.planner_yaml, where);
+  }
+  const std::string config =
+      config_path.empty() ? DefaultPlannerConfigPath(scenario) : config_path;
+  if (!config.empty()) planner = LoadPlannerConfig(config, planner);
+  if (config_source) *config_source = config;
+  return planner;
+}
+
 SweepPlan PrepareSweep(const SweepOptions& options) {
   options.Validate();
   SweepPlan plan;
@@ -194,28 +281,18 @@ SweepPlan PrepareSweep(const SweepOptions& options) {
   plan.scenario = LoadScenario(options.scenario);
   if (!plan.scenario.source.empty()) plan.scenario_text = ReadFileBytes(plan.scenario.source);
 
-  PlannerOptions planner;
-  if (!plan.scenario.planner_yaml.empty()) {
-    const std::string where =
-        (plan.scenario.source.empty() ? plan.scenario.name : plan.scenario.source) +
-        " (planner section)";
-    planner = ParsePlannerConfig(plan.scenario.planner_yaml, where);
-  }
-  std::string config = options.config_path;
-  if (config.empty()) config = DefaultPlannerConfigPath(plan.scenario);
-  if (!config.empty()) planner = LoadPlannerConfig(config, planner);
-  plan.config_source = config;
+  const PlannerOptions planner =
+      ScenarioPlannerOptions(plan.scenario, options.config_path, &plan.config_source);
   plan.planner = planner;
   plan.noise.models = ParseNoiseModels(options.noise, "--noise");
 
   std::vector<std::string> modes = options.gmm_modes;
   if (modes.empty()) modes.push_back(ToString(planner.evaluator.gmm_mode));
-  for (const std::string& text : options.methods) {
-    const MethodSpec spec = ParseMethodSpec(text, "--method");
-    // The mixture matters to DBP-like methods and to external planners (whose {config} has it).
+  for (const MethodSpec& spec : ResolveMethodSpecs(options.methods, "--method")) {
+    // The mixture matters to DBP-like methods and to external planners that read {config}.
     const bool has_mixture =
-        spec.external ||
-        (!spec.oracle && spec.method != Method::kPca && spec.method != Method::kRandom);
+        spec.external ? spec.uses_config
+                      : !spec.oracle && spec.method != Method::kPca && spec.method != Method::kRandom;
     for (const std::string& mode : has_mixture ? modes : std::vector<std::string>{"-"}) {
       SweepPlan::Cell cell;
       cell.method = spec;
@@ -274,15 +351,36 @@ PopulatedScene Populate(const SweepPlan& plan, uint64_t seed) {
   return p;
 }
 
-// `text` with every character but letters, digits, '-' and '.' replaced by '_'.
-std::string FileNamePart(const std::string& text) {
-  std::string out = text;
-  for (char& ch : out) {
-    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') ||
-                    (ch >= '0' && ch <= '9') || ch == '-' || ch == '.';
-    if (!ok) ch = '_';
+// The frames of a sweep: how many were written, how many failed and the first failures. Shared
+// by the workers.
+struct FrameLog {
+  std::mutex mutex;
+  int64_t written = 0;
+  int64_t failed = 0;
+  std::vector<std::string> errors;
+
+  void Add(bool ok, const std::string& error) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (ok) {
+      ++written;
+      return;
+    }
+    ++failed;
+    if (errors.size() < kMaxFrameErrors) errors.push_back(error);
   }
-  return out.empty() ? "_" : out;
+};
+
+// Draws and writes one frame; never throws (a picture must not stop the sweep or lose records).
+void WriteFrame(const std::string& path, const Frame& frame, const PlanResult& result,
+                FrameLog* log) {
+  std::string error;
+  try {
+    const cv::Mat image = DrawOverlay(frame.depth_m, frame.intrinsics, result);
+    if (!cv::imwrite(path, image)) error = path + ": could not write the frame";
+  } catch (const std::exception& e) {
+    error = path + ": could not write the frame: " + e.what();
+  }
+  log->Add(error.empty(), error);
 }
 
 // One round of `cell` on the populated scene, in a World of its own restored from the snapshot
@@ -291,7 +389,7 @@ std::string FileNamePart(const std::string& text) {
 // `populate_share_ms` is this round's share of the populate time.
 TaskOutput RunCell(const SweepPlan& plan, const SweepPlan::Cell& cell, uint64_t seed,
                    const PopulatedScene& populated, double populate_share_ms,
-                   const GripperModel& gripper) {
+                   const GripperModel& gripper, FrameLog* frames) {
   const auto t0 = Clock::now();
   World world(populated.scene);
   world.Restore(populated.snapshot);
@@ -302,18 +400,14 @@ TaskOutput RunCell(const SweepPlan& plan, const SweepPlan::Cell& cell, uint64_t 
 
   RoundOptions round_options = cell.round;
   if (!plan.options.frames_dir.empty()) {
-    const std::string stem =
-        FileNamePart(plan.scenario.name) + "_" + FileNamePart(cell.method.name) + "_" +
-        FileNamePart(cell.variant) + "_s" + std::to_string(seed) + "_a";
     const std::string dir = plan.options.frames_dir;
-    round_options.on_attempt = [stem, dir](const Attempt& a, const Frame& frame,
-                                           const PlanResult& result) {
-      const std::string path = (std::filesystem::path(dir) /
-                                (stem + std::to_string(a.index) + "_" +
-                                 ToString(a.trial.outcome) + ".png"))
-                                   .string();
-      const cv::Mat image = DrawOverlay(frame.depth_m, frame.intrinsics, result);
-      if (!cv::imwrite(path, image)) throw IoError(path + ": could not write the frame");
+    const std::string scenario = plan.scenario.name, method = cell.method.name;
+    const std::string variant = cell.variant;
+    round_options.on_attempt = [=](const Attempt& a, const Frame& frame,
+                                   const PlanResult& result) {
+      const std::string name =
+          FrameFileName(scenario, method, variant, seed, a.index, ToString(a.trial.outcome));
+      WriteFrame((std::filesystem::path(dir) / name).string(), frame, result, frames);
     };
   }
   if (cell.method.oracle) {
@@ -397,6 +491,15 @@ TaskOutput RunCell(const SweepPlan& plan, const SweepPlan::Cell& cell, uint64_t 
 
 }  // namespace
 
+std::string FrameFileName(const std::string& scenario, const std::string& method,
+                          const std::string& variant, uint64_t seed, int attempt,
+                          const std::string& outcome) {
+  return FileNamePart(scenario, kMaxFrameNamePartBytes) + "_" +
+         FileNamePart(method, kMaxFrameNamePartBytes) + "_" +
+         FileNamePart(variant, kMaxFrameNamePartBytes) + "_s" + std::to_string(seed) + "_a" +
+         std::to_string(attempt) + "_" + FileNamePart(outcome, 40) + ".png";
+}
+
 SweepResult RunSweep(const SweepPlan& plan, const ProgressCallback& progress) {
   const auto start = Clock::now();
   SweepResult result;
@@ -427,11 +530,22 @@ SweepResult RunSweep(const SweepPlan& plan, const ProgressCallback& progress) {
   std::exception_ptr error;
   SweepProgress state;
   state.rounds_total = static_cast<int>(rounds);
+  FrameLog frames;
+  const double slow_ms = kNearTimeoutFraction * plan.options.external.timeout_s * 1000.0;
 
   auto finished = [&](std::size_t index) {
     std::lock_guard<std::mutex> lock(mutex);
     ++state.rounds_done;
     state.attempts_done += static_cast<int64_t>(outputs[index].attempts.size());
+    if (plan.cells[index % cells].method.external) {
+      for (const AttemptRecord& a : outputs[index].attempts) {
+        ++state.external_calls;
+        if (a.plan_ms > slow_ms || a.outcome == ToString(PlannerFailure::kTimeout)) {
+          ++state.external_slow_calls;
+        }
+        state.external_longest_ms = std::max(state.external_longest_ms, a.plan_ms);
+      }
+    }
     state.elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
     if (progress) progress(state);
   };
@@ -446,7 +560,7 @@ SweepResult RunSweep(const SweepPlan& plan, const ProgressCallback& progress) {
           for (std::size_t c = 0; c < cells && !stop.load(); ++c) {
             const std::size_t index = task * cells + c;
             outputs[index] = RunCell(plan, plan.cells[c], seed, populated,
-                                     populated.populate_ms / cells, gripper);
+                                     populated.populate_ms / cells, gripper, &frames);
             finished(index);
           }
         } else {
@@ -454,7 +568,7 @@ SweepResult RunSweep(const SweepPlan& plan, const ProgressCallback& progress) {
           const uint64_t seed = plan.seeds[task / cells];
           const PopulatedScene populated = Populate(plan, seed);
           outputs[task] = RunCell(plan, plan.cells[task % cells], seed, populated,
-                                  populated.populate_ms, gripper);
+                                  populated.populate_ms, gripper, &frames);
           finished(task);
         }
       } catch (...) {
@@ -480,6 +594,9 @@ SweepResult RunSweep(const SweepPlan& plan, const ProgressCallback& progress) {
     for (AttemptRecord& a : o.attempts) result.attempts.push_back(std::move(a));
   }
   SortRecords(&result.attempts, &result.rounds);
+  result.frames_written = frames.written;
+  result.frames_failed = frames.failed;
+  result.frame_errors = frames.errors;
   result.wall_time_s = std::chrono::duration<double>(Clock::now() - start).count();
   return result;
 }

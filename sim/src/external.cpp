@@ -111,12 +111,24 @@ struct ChildStatus {
   bool timed_out = false;
   int wait_status = 0;
   std::string spawn_error;  // posix_spawn failed
+  std::string oversized;    // the watched file that passed the size cap (then it was killed)
 };
 
+// The first of `paths` larger than `max_bytes`, or "".
+std::string Oversized(const std::vector<fs::path>& paths, int64_t max_bytes) {
+  for (const fs::path& p : paths) {
+    struct stat st;
+    if (::stat(p.c_str(), &st) == 0 && st.st_size > max_bytes) return p.filename().string();
+  }
+  return "";
+}
+
 // Runs `command` with /bin/sh in its own process group, stdin from /dev/null and stdout/stderr
-// into files; kills the whole group when it runs longer than timeout_s.
+// into files; kills the whole group when it runs longer than timeout_s or one of `watched`
+// grows past max_bytes.
 ChildStatus RunShell(const std::string& command, const fs::path& stdout_path,
-                     const fs::path& stderr_path, double timeout_s) {
+                     const fs::path& stderr_path, double timeout_s,
+                     const std::vector<fs::path>& watched, int64_t max_bytes) {
   ChildStatus result;
   posix_spawn_file_actions_t actions;
   posix_spawnattr_t attr;
@@ -162,8 +174,10 @@ ChildStatus RunShell(const std::string& command, const fs::path& stdout_path,
       kill(-pid, SIGKILL);
       return result;
     }
-    if (Clock::now() >= deadline) {
-      result.timed_out = true;
+    result.oversized = Oversized(watched, max_bytes);
+    const bool late = Clock::now() >= deadline;
+    if (late || !result.oversized.empty()) {
+      result.timed_out = late && result.oversized.empty();
       kill(-pid, SIGKILL);
       while (waitpid(pid, &result.wait_status, 0) < 0 && errno == EINTR) {
       }
@@ -181,12 +195,124 @@ ExternalPlanResult Fail(PlannerFailure failure, std::string reason) {
   return r;
 }
 
+// An angle as a line's direction in [0, 180) degrees.
+double LineAngleDeg(double degrees) {
+  double a = std::fmod(degrees, 180.0);
+  if (a < 0.0) a += 180.0;
+  return a >= 180.0 ? 0.0 : a;
+}
+
+std::string Fixed(double v, int decimals) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(decimals);
+  s << v;
+  return s.str();
+}
+
+// At most `max_listed` problems joined with "; ", and how many more there were.
+std::string JoinProblems(const std::vector<std::string>& problems, std::size_t max_listed = 4) {
+  std::string out;
+  for (std::size_t i = 0; i < problems.size() && i < max_listed; ++i) {
+    out += (i ? "; " : "") + problems[i];
+  }
+  if (problems.size() > max_listed) {
+    out += "; and " + std::to_string(problems.size() - max_listed) + " more";
+  }
+  return out;
+}
+
 }  // namespace
+
+std::vector<std::string> GraspConsistencyProblems(const Grasp& g, const Intrinsics& k,
+                                                  const std::string& path) {
+  std::vector<std::string> problems;
+  const std::string at = path.empty() ? "" : path + ".";
+  if (!(g.reach_depth_m > 0.0)) {
+    problems.push_back(at + "reach_depth_m: expected > 0 m (in front of the camera), got " +
+                       Num(g.reach_depth_m));
+  }
+  if (!(g.width_m > 0.0)) {
+    problems.push_back(at + "width_m: expected > 0 m, got " + Num(g.width_m));
+  }
+  // The closing axis x_G is R_CG's first column; its direction on the image plane must be the
+  // line angle_deg gives (from +u towards +v).
+  const Eigen::Vector2d axis(g.R_CG(0, 0), g.R_CG(1, 0));
+  if (axis.norm() < 1e-3) {
+    problems.push_back(at + "rotation: the closing axis x_G (first column) " +
+                       "has no component in the image plane; expected (cos angle_deg, " +
+                       "sin angle_deg, 0)");
+  } else {
+    const double axis_deg = LineAngleDeg(std::atan2(axis.y(), axis.x()) * 180.0 / M_PI);
+    const double given_deg = LineAngleDeg(g.angle_deg);
+    double apart = std::abs(axis_deg - given_deg);
+    apart = std::min(apart, 180.0 - apart);
+    if (apart > kAnswerAngleToleranceDeg) {
+      const double transposed_deg = LineAngleDeg(std::atan2(g.R_CG(0, 1), g.R_CG(0, 0)) *
+                                                 180.0 / M_PI);
+      double transposed_apart = std::abs(transposed_deg - given_deg);
+      transposed_apart = std::min(transposed_apart, 180.0 - transposed_apart);
+      problems.push_back(
+          at + "angle_deg: " + Num(g.angle_deg) + " but rotation's closing axis x_G (its first " +
+          "column) lies at " + Fixed(axis_deg, 2) + " degrees: " + Fixed(apart, 2) +
+          " degrees apart, tolerance " + Num(kAnswerAngleToleranceDeg) +
+          (transposed_apart <= kAnswerAngleToleranceDeg
+               ? " (the rotation's first row matches angle_deg: is it transposed? rotation is "
+                 "R_CG by rows, its columns are the gripper axes in the camera frame)"
+               : ""));
+    }
+  }
+  if (g.reach_depth_m > 0.0) {
+    const Eigen::Vector3d expected = BackProject(k, g.center_px, g.reach_depth_m);
+    const double lateral = (g.p_CG.head<2>() - expected.head<2>()).norm();
+    if (lateral > kAnswerLateralToleranceM) {
+      problems.push_back(at + "position_m: [" + Num(g.p_CG.x()) + ", " + Num(g.p_CG.y()) + ", " +
+                         Num(g.p_CG.z()) + "] is " + Fixed(lateral * 1000.0, 1) +
+                         " mm across the optical axis from center_px back-projected at "
+                         "reach_depth_m ([" + Fixed(expected.x(), 4) + ", " +
+                         Fixed(expected.y(), 4) + ", " + Fixed(expected.z(), 4) +
+                         "]), tolerance " + Num(kAnswerLateralToleranceM * 1000.0) + " mm");
+    }
+    const double along = std::abs(g.p_CG.z() - g.reach_depth_m);
+    if (along > kAnswerDepthToleranceM) {
+      problems.push_back(at + "position_m: z = " + Num(g.p_CG.z()) + " m but reach_depth_m = " +
+                         Num(g.reach_depth_m) + " m: " + Fixed(along * 1000.0, 1) +
+                         " mm apart, tolerance " + Num(kAnswerDepthToleranceM * 1000.0) + " mm");
+    }
+  }
+  return problems;
+}
+
+namespace {
+
+void AppendConsistencyProblems(const PlanResult& plan, const Intrinsics& intrinsics,
+                               std::vector<std::string>* problems) {
+  for (std::size_t i = 0; i < plan.grasps.size(); ++i) {
+    for (std::string& p : GraspConsistencyProblems(plan.grasps[i], intrinsics,
+                                                    "grasps[" + std::to_string(i) + "]")) {
+      problems->push_back(std::move(p));
+    }
+  }
+}
+
+}  // namespace
+
+PlanResult CheckPlannerAnswer(const nlohmann::json& document, const Intrinsics& intrinsics,
+                              std::vector<std::string>* problems) {
+  const std::size_t before = problems->size();
+  PlanResult plan = PlanResultFromJson(document, problems);
+  if (problems->size() == before) AppendConsistencyProblems(plan, intrinsics, problems);
+  return plan;
+}
 
 void ExternalOptions::Validate() const {
   if (!(timeout_s > 0.0) || !(timeout_s <= 86400.0)) {
     throw std::invalid_argument("external.timeout_s must be in (0, 86400] s, got " +
                                 Num(timeout_s));
+  }
+  if (max_output_bytes < 1024 || max_output_bytes > (int64_t{1} << 40)) {
+    throw std::invalid_argument("external.max_output_bytes must be in [1024, 2^40], got " +
+                                std::to_string(max_output_bytes));
   }
   if (!work_dir.empty() && !fs::is_directory(work_dir)) {
     throw std::invalid_argument("external.work_dir: '" + work_dir + "' is not a directory");
@@ -293,11 +419,21 @@ ExternalPlanResult RunExternalPlanner(const std::string& command, const External
   const std::string shell_command = SubstitutePlaceholders(command, values);
 
   const ChildStatus child =
-      RunShell(shell_command, d / "stdout.txt", d / "stderr.txt", options.timeout_s);
+      RunShell(shell_command, d / "stdout.txt", d / "stderr.txt", options.timeout_s,
+               {out_path, d / "stdout.txt", d / "stderr.txt"}, options.max_output_bytes);
   auto finish = [&](ExternalPlanResult r) {
     r.wall_ms = MsSince(t0);
+    r.shell_command = shell_command;
     return r;
   };
+  if (!child.oversized.empty()) {
+    const std::string what = child.oversized == "plan.json" ? "{out}" : child.oversized;
+    return finish(Fail(PlannerFailure::kBadOutput,
+                       "the planner wrote more than " + std::to_string(options.max_output_bytes) +
+                           " bytes to " + what +
+                           " (external.max_output_bytes) and was killed (with its process "
+                           "group)"));
+  }
   if (!child.spawn_error.empty()) {
     return finish(Fail(PlannerFailure::kExit, "could not run /bin/sh: " + child.spawn_error));
   }
@@ -325,15 +461,36 @@ ExternalPlanResult RunExternalPlanner(const std::string& command, const External
                        "the planner exited with status " + std::to_string(code) +
                            " but wrote no {out} file" + err_note));
   }
+  std::error_code size_error;
+  const auto out_bytes = fs::file_size(out_path, size_error);
+  if (!size_error && out_bytes > static_cast<uintmax_t>(options.max_output_bytes)) {
+    return finish(Fail(PlannerFailure::kBadOutput,
+                       "{out} has " + std::to_string(out_bytes) + " bytes, more than " +
+                           std::to_string(options.max_output_bytes) +
+                           " (external.max_output_bytes)"));
+  }
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   ExternalPlanResult result;
+  nlohmann::json document;
   try {
-    result.plan = PlanResultFromJson(nlohmann::json::parse(text));
+    document = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     return finish(Fail(PlannerFailure::kBadOutput, std::string("{out} is not JSON: ") + e.what()));
-  } catch (const std::invalid_argument& e) {
-    return finish(
-        Fail(PlannerFailure::kBadOutput, std::string("{out} is not a plan result: ") + e.what()));
+  }
+  std::vector<std::string> problems;
+  result.plan = PlanResultFromJson(document, &problems);
+  if (!problems.empty()) {
+    ExternalPlanResult bad =
+        Fail(PlannerFailure::kBadOutput, "{out} is not a plan result: " + JoinProblems(problems));
+    bad.problems = std::move(problems);
+    return finish(std::move(bad));
+  }
+  AppendConsistencyProblems(result.plan, input.intrinsics, &problems);
+  if (!problems.empty()) {
+    ExternalPlanResult bad = Fail(PlannerFailure::kBadOutput,
+                                  "{out} is not consistent: " + JoinProblems(problems));
+    bad.problems = std::move(problems);
+    return finish(std::move(bad));
   }
   const bool no_grasp = result.plan.status != PlanStatus::kOk || result.plan.grasps.empty();
   if (code == 3 && !no_grasp) {
@@ -341,6 +498,47 @@ ExternalPlanResult RunExternalPlanner(const std::string& command, const External
                        "the planner exited with status 3 (no grasp) but {out} lists grasps"));
   }
   return finish(std::move(result));
+}
+
+namespace {
+
+bool IsNoisy(const NoiseOptions& noise) {
+  return !noise.models.empty() &&
+         !(noise.models.size() == 1 && noise.models[0] == NoiseModel::kNone);
+}
+
+}  // namespace
+
+cv::Mat RenderBackground(const World& world, const RoundOptions& options) {
+  if (!options.use_background) return cv::Mat();
+  Scene empty = world.scene();
+  empty.objects.clear();
+  World bare(std::move(empty));
+  return bare.Render().depth_m;
+}
+
+Frame RenderAttemptFrame(World& world, const RoundOptions& options, uint64_t seed, int index) {
+  Frame frame = world.Render();
+  if (IsNoisy(options.noise)) {
+    frame.depth_m = ApplyNoise(frame.depth_m, options.noise, AttemptSeed(seed, index, 1));
+  }
+  return frame;
+}
+
+uint64_t AttemptPlannerSeed(uint64_t seed, int index) { return AttemptSeed(seed, index, 2); }
+
+ExternalPlanInput FirstAttemptInput(World& world, const RoundOptions& options, uint64_t seed,
+                                    Frame* frame_out) {
+  Frame frame = RenderAttemptFrame(world, options, seed, 0);
+  ExternalPlanInput input;
+  input.depth_m = frame.depth_m;
+  input.intrinsics = frame.intrinsics;
+  input.mask = frame.mask;
+  if (frame_out) *frame_out = std::move(frame);
+  input.background_m = RenderBackground(world, options);
+  input.config_yaml = ToYaml(options.planner);
+  input.seed = AttemptPlannerSeed(seed, 0);
+  return input;
 }
 
 ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
@@ -362,17 +560,7 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
     trial_options.reach_xy_m =
         Eigen::AlignedBox2d(interior.min().head<2>(), interior.max().head<2>());
   }
-  const bool noisy =
-      !options.noise.models.empty() &&
-      !(options.noise.models.size() == 1 && options.noise.models[0] == NoiseModel::kNone);
-
-  cv::Mat background_m;
-  if (options.use_background) {
-    Scene empty = world.scene();
-    empty.objects.clear();
-    World bare(std::move(empty));
-    background_m = bare.Render().depth_m;
-  }
+  const cv::Mat background_m = RenderBackground(world, options);
   const std::string config_yaml = Uses(command, "config") ? ToYaml(options.planner) : "";
 
   int failures_in_a_row = 0;
@@ -395,9 +583,7 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
     attempt.objects_before = static_cast<int>(present.size());
 
     auto t0 = Clock::now();
-    Frame frame = world.Render();
-    if (noisy)
-      frame.depth_m = ApplyNoise(frame.depth_m, options.noise, AttemptSeed(seed, index, 1));
+    const Frame frame = RenderAttemptFrame(world, options, seed, index);
     attempt.render_ms = MsSince(t0);
 
     ExternalPlanInput input;
@@ -406,7 +592,7 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
     input.mask = frame.mask;
     input.background_m = background_m;
     input.config_yaml = config_yaml;
-    input.seed = AttemptSeed(seed, index, 2);
+    input.seed = AttemptPlannerSeed(seed, index);
     input.avoid = avoid;
     ExternalPlanResult call = RunExternalPlanner(command, input, external);
     attempt.plan_ms = call.wall_ms;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -216,15 +217,32 @@ cv::Mat PlotFailures(const SweepSummary& summary, const std::string& scenario,
   return image;
 }
 
-std::string PlotFileStem(const std::string& scenario) {
-  std::string out = scenario;
+std::string FileNamePart(const std::string& text, std::size_t max_bytes) {
+  if (max_bytes < 16) {
+    throw std::invalid_argument("FileNamePart: max_bytes must be >= 16, got " +
+                                std::to_string(max_bytes));
+  }
+  std::string out = text;
   for (char& c : out) {
     const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
                     c == '.' || c == '_' || c == '-';
     if (!ok) c = '_';
   }
-  return out.empty() ? "_" : out;
+  if (out.empty()) return "_";
+  if (out[0] == '.') out[0] = '_';
+  if (out.size() <= max_bytes) return out;
+  // FNV-1a, 32 bit, of the original text.
+  uint32_t h = 2166136261u;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 16777619u;
+  }
+  char hash[16];
+  std::snprintf(hash, sizeof(hash), "~%08x", h);
+  return out.substr(0, max_bytes - 9) + hash;
 }
+
+std::string PlotFileStem(const std::string& scenario) { return FileNamePart(scenario, 64); }
 
 std::vector<std::string> WritePlots(const std::string& dir, const SweepSummary& summary,
                                     const PlotOptions& options) {

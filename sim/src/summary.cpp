@@ -239,6 +239,17 @@ std::string SummaryToMarkdown(const SweepSummary& summary) {
     table("Failure taxonomy (attempts per outcome)",
           OrderedKeys(outcome_names, CanonicalOutcomes()),
           [](const CellSummary& c) -> const std::map<std::string, int64_t>& { return c.outcomes; });
+    // Time-outs apart: a planner slower than the time-out is not a planner that fails.
+    bool timeouts = false;
+    for (const CellSummary& c : summary.cells) {
+      const auto it = c.outcomes.find("planner_timeout");
+      if (it == c.outcomes.end() || it->second == 0) continue;
+      timeouts = true;
+      s << "Planner time-outs: " << Cell(c.scenario) << " / " << Cell(c.method) << " / "
+        << Cell(c.variant) << ": " << it->second << " of " << c.attempts
+        << " attempts ran past the external time-out (`--external-timeout`, in run.json).\n";
+    }
+    if (timeouts) s << "\n";
   }
   table("Round ends (rounds per stop reason)",
         OrderedKeys(stop_names, {"empty", "no_grasp", "consecutive_failures", "max_attempts"}),

@@ -36,6 +36,19 @@ json RoundSettings(const SweepOptions& o) {
           {"avoid_radius_m", o.avoid_radius_m}};
 }
 
+// The external cells' names and commands.
+json ExternalCommands(const SweepPlan& plan) {
+  json commands = json::object();
+  for (const SweepPlan::Cell& c : plan.cells) {
+    if (c.method.external) commands[c.method.name] = c.method.command;
+  }
+  return commands;
+}
+
+// The key of the settings that merge unites (a name must mean the same command everywhere)
+// instead of comparing.
+constexpr const char* kExternalCommands = "external_commands";
+
 // What merge compares between runs of the same scenario.
 json Settings(const SweepPlan& plan, const std::string& version) {
   return {{"scenario", plan.scenario.name},
@@ -47,7 +60,34 @@ json Settings(const SweepPlan& plan, const std::string& version) {
           {"trial",
            {{"descent", plan.options.descent},
             {"push_force_limit_n", plan.options.push_force_limit_n}}},
-          {"external", {{"timeout_s", plan.options.external.timeout_s}}}};
+          {"external", {{"timeout_s", plan.options.external.timeout_s}}},
+          {kExternalCommands, ExternalCommands(plan)}};
+}
+
+// Adds `run`'s external cell names to `commands` (name -> command, and where it came from);
+// throws when a name stood for another command before.
+void UniteExternalCommands(const json& settings, const std::string& dir, const std::string& where,
+                           std::map<std::string, std::pair<std::string, std::string>>* commands) {
+  const auto it = settings.find(kExternalCommands);
+  if (it == settings.end()) return;
+  if (!it->is_object()) {
+    throw std::invalid_argument(where + ": settings." + kExternalCommands +
+                                ": expected an object {name: command}, got " + it->dump());
+  }
+  for (const auto& [name, command] : it->items()) {
+    if (!command.is_string()) {
+      throw std::invalid_argument(where + ": settings." + kExternalCommands + "." + name +
+                                  ": expected a command string, got " + command.dump());
+    }
+    const auto [known, fresh] =
+        commands->emplace(name, std::make_pair(command.get<std::string>(), dir));
+    if (!fresh && known->second.first != command.get<std::string>()) {
+      throw std::invalid_argument("merge: the external planner '" + name + "' is '" +
+                                  command.get<std::string>() + "' in " + dir + " but '" +
+                                  known->second.first + "' in " + known->second.second +
+                                  " (name the cells with external:NAME=COMMAND)");
+    }
+  }
 }
 
 }  // namespace
@@ -79,7 +119,15 @@ json RunInfo(const SweepPlan& plan, const SweepResult& result, const std::string
           {"trial",
            {{"descent", plan.options.descent},
             {"push_force_limit_n", plan.options.push_force_limit_n}}},
-          {"external", {{"timeout_s", plan.options.external.timeout_s}}},
+          {"external",
+           {{"timeout_s", plan.options.external.timeout_s},
+            {"max_output_bytes", plan.options.external.max_output_bytes},
+            {"commands", ExternalCommands(plan)}}},
+          {"frames",
+           {{"dir", plan.options.frames_dir},
+            {"written", result.frames_written},
+            {"failed", result.frames_failed},
+            {"errors", result.frame_errors}}},
           {"jobs", plan.options.jobs},
           {"wall_time_s", result.wall_time_s},
           {"rounds", result.rounds.size()},
@@ -88,8 +136,10 @@ json RunInfo(const SweepPlan& plan, const SweepResult& result, const std::string
           {"settings", json::array({Settings(plan, version)})}};
 }
 
-void WriteSweepOutputs(const std::string& dir, const std::vector<AttemptRecord>& attempts_in,
-                       const std::vector<RoundRecord>& rounds_in, const json& run_info) {
+std::vector<std::string> WriteSweepOutputs(const std::string& dir,
+                                           const std::vector<AttemptRecord>& attempts_in,
+                                           const std::vector<RoundRecord>& rounds_in,
+                                           const json& run_info) {
   std::vector<AttemptRecord> attempts = attempts_in;
   std::vector<RoundRecord> rounds = rounds_in;
   SortRecords(&attempts, &rounds);
@@ -110,8 +160,15 @@ void WriteSweepOutputs(const std::string& dir, const std::vector<AttemptRecord>&
   WriteFileBytes((d / "rounds.jsonl").string(), lines);
   WriteFileBytes((d / "summary.json").string(), SummaryToJson(summary).dump(2) + "\n");
   WriteFileBytes((d / "summary.md").string(), SummaryToMarkdown(summary));
-  WritePlots(dir, summary);
   WriteFileBytes((d / "run.json").string(), run_info.dump(2) + "\n");
+  // The pictures last, and never at the cost of the records.
+  std::vector<std::string> problems;
+  try {
+    WritePlots(dir, summary);
+  } catch (const std::exception& e) {
+    problems.push_back(std::string("plots: ") + e.what());
+  }
+  return problems;
 }
 
 SweepDir ReadSweepDir(const std::string& dir) {
@@ -135,6 +192,7 @@ SweepResult MergeSweeps(const std::vector<std::string>& dirs, const std::string&
   // Settings per scenario, and which directory they came from.
   std::map<std::string, std::pair<json, std::string>> settings;
   std::map<RoundKey, std::string> owner;
+  std::map<std::string, std::pair<std::string, std::string>> external_commands;
   SweepResult merged;
   json merged_from = json::array();
   for (const std::string& dir : dirs) {
@@ -149,17 +207,21 @@ SweepResult MergeSweeps(const std::vector<std::string>& dirs, const std::string&
         throw std::invalid_argument(run_path + ": settings: each entry needs a scenario name");
       }
       const std::string scenario = s["scenario"].get<std::string>();
+      UniteExternalCommands(s, dir, run_path, &external_commands);
+      json compared = s;
+      compared.erase(kExternalCommands);
       const auto it = settings.find(scenario);
       if (it == settings.end()) {
-        settings.emplace(scenario, std::make_pair(s, dir));
+        settings.emplace(scenario, std::make_pair(compared, dir));
         continue;
       }
       for (const auto& [key, value] : it->second.first.items()) {
-        const auto other = s.find(key);
-        if (other == s.end() || *other != value) {
+        const auto other = compared.find(key);
+        if (other == compared.end() || *other != value) {
           throw std::invalid_argument("merge: " + dir + " and " + it->second.second + " ran " +
                                       scenario + " with different settings: " + key + " is " +
-                                      (other == s.end() ? std::string("missing") : other->dump()) +
+                                      (other == compared.end() ? std::string("missing")
+                                                               : other->dump()) +
                                       " in " + dir + " but " + value.dump() + " in " +
                                       it->second.second);
         }
@@ -183,8 +245,14 @@ SweepResult MergeSweeps(const std::vector<std::string>& dirs, const std::string&
   SortRecords(&merged.attempts, &merged.rounds);
   Summarize(merged.attempts, merged.rounds);  // checks that every attempt has its round
 
+  json all_commands = json::object();
+  for (const auto& [name, command] : external_commands) all_commands[name] = command.first;
   json all_settings = json::array();
-  for (const auto& entry : settings) all_settings.push_back(entry.second.first);
+  for (const auto& entry : settings) {
+    json s = entry.second.first;
+    s[kExternalCommands] = all_commands;
+    all_settings.push_back(std::move(s));
+  }
   const json run = {{"tool", "dbp-sim merge"},
                     {"version", version},
                     {"command", command},
@@ -192,7 +260,7 @@ SweepResult MergeSweeps(const std::vector<std::string>& dirs, const std::string&
                     {"attempts", merged.attempts.size()},
                     {"settings", all_settings},
                     {"merged_from", merged_from}};
-  WriteSweepOutputs(out_dir, merged.attempts, merged.rounds, run);
+  merged.output_problems = WriteSweepOutputs(out_dir, merged.attempts, merged.rounds, run);
   return merged;
 }
 

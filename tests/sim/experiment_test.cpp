@@ -23,6 +23,7 @@
 #include "dbp/sim/external.h"
 #include "dbp/sim/plots.h"
 #include "fixture.h"
+#include "sweep_fixture.h"
 
 namespace dbp::sim {
 namespace {
@@ -32,20 +33,9 @@ using nlohmann::json;
 
 // ---- helpers ----
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-std::vector<json> ReadLines(const fs::path& path) {
-  std::vector<json> out;
-  std::istringstream in(ReadText(path));
-  std::string line;
-  while (std::getline(in, line)) {
-    if (!line.empty()) out.push_back(json::parse(line));
-  }
-  return out;
-}
+using test_sweep::ReadLines;
+using test_sweep::ReadText;
+using test_sweep::ThrownMessage;
 
 // A .jsonl file without its wall-clock fields (*_ms), one compact line per record.
 std::string WithoutTimes(const fs::path& path) {
@@ -101,22 +91,7 @@ SweepOptions TinySweep() {
 }
 
 fs::path RunInto(const SweepOptions& options, const std::string& name) {
-  const fs::path dir = test::TempDir("experiment_test/" + name);
-  const SweepPlan plan = PrepareSweep(options);
-  const SweepResult result = RunSweep(plan);
-  WriteSweepOutputs(dir.string(), result.attempts, result.rounds,
-                    RunInfo(plan, result, "experiment_test " + name, "test"));
-  return dir;
-}
-
-template <typename F>
-std::string ThrownMessage(F f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "(nothing thrown)";
+  return test_sweep::RunInto(options, "experiment_test/" + name);
 }
 
 // ---- Wilson interval and quantiles ----
@@ -634,22 +609,32 @@ ExternalPlanInput SmallInput() {
   return in;
 }
 
-ExternalOptions QuickOptions(double timeout_s = 5.0) {
-  ExternalOptions o;
-  o.timeout_s = timeout_s;
-  return o;
-}
+ExternalOptions QuickOptions(double timeout_s = 5.0) { return test_sweep::QuickOptions(timeout_s); }
 
 TEST(ExternalTest, WritesTheDocumentedInputsAndReadsTheAnswer) {
   const fs::path dir = test::TempDir("experiment_test/external-inputs");
-  const std::string answer = (test::FixturesDir() / "fuzz" / "plan_json" / "minimal.json").string();
+  // A consistent answer for SmallInput's camera: position_m is center_px back-projected.
+  const Intrinsics k = SmallInput().intrinsics;
+  const double z = 0.61, u = 4.0, v = 3.0;
+  const json doc = {{"status", "ok"},
+                    {"grasps",
+                     {{{"center_px", {u, v}},
+                       {"angle_deg", 0.0},
+                       {"width_px", 30.0},
+                       {"width_m", 0.04},
+                       {"reach_depth_m", z},
+                       {"position_m", {(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z}},
+                       {"rotation", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}}}}};
+  const std::string answer = (dir / "answer.json").string();
+  WriteFileBytes(answer, doc.dump());
   const std::string command = "cp {depth} {intrinsics} {mask} " + ShellQuote(dir.string()) +
                               " && echo {seed} > " + ShellQuote((dir / "seed.txt").string()) +
                               " && cp " + ShellQuote(answer) + " {out}";
   const ExternalPlanResult r = RunExternalPlanner(command, SmallInput(), QuickOptions());
   ASSERT_EQ(r.failure, PlannerFailure::kNone) << r.reason;
   ASSERT_EQ(r.plan.grasps.size(), 1u);
-  EXPECT_EQ(r.plan.grasps[0].center_px.x, 10.5);  // minimal.json
+  EXPECT_EQ(r.plan.grasps[0].center_px.x, u);
+  EXPECT_EQ(r.plan.grasps[0].cluster_id, -1);  // not given
   EXPECT_GT(r.wall_ms, 0.0);
   // {depth}: 16-bit PNG in millimetres.
   const cv::Mat depth = cv::imread((dir / "depth.png").string(), cv::IMREAD_UNCHANGED);
@@ -660,6 +645,8 @@ TEST(ExternalTest, WritesTheDocumentedInputsAndReadsTheAnswer) {
   EXPECT_EQ(LoadIntrinsics((dir / "intrinsics.json").string()).width, 8);
   EXPECT_EQ(cv::imread((dir / "mask.png").string(), cv::IMREAD_UNCHANGED).type(), CV_8UC1);
   EXPECT_EQ(ReadText(dir / "seed.txt"), "12345\n");
+  // The answer file itself was not among the copied inputs.
+  EXPECT_FALSE(fs::exists(dir / "plan.json"));
 }
 
 TEST(ExternalTest, NoGraspAnswerWithExitStatusThree) {
@@ -725,9 +712,23 @@ TEST(ExternalTest, AFailedCallIsThatAttemptsFailureInASweep) {
     EXPECT_TRUE(a["grasp"].is_null());
     EXPECT_FALSE(a["reason"].get<std::string>().empty());
   }
-  EXPECT_EQ(outcomes[o.methods[0]], std::set<std::string>{"planner_error"});
-  EXPECT_EQ(outcomes[o.methods[1]], std::set<std::string>{"planner_timeout"});
-  EXPECT_EQ(outcomes[o.methods[2]], std::set<std::string>{"planner_bad_output"});
+  // Unnamed external planners are numbered in the order given.
+  EXPECT_EQ(outcomes["external-1"], std::set<std::string>{"planner_error"});
+  EXPECT_EQ(outcomes["external-2"], std::set<std::string>{"planner_timeout"});
+  EXPECT_EQ(outcomes["external-3"], std::set<std::string>{"planner_bad_output"});
+  // The summary counts the time-outs apart from the other planner failures.
+  const json summary = json::parse(ReadText(dir / "summary.json"));
+  for (const json& cell : summary["cells"]) {
+    const std::string method = cell["method"];
+    const json& counts = cell["outcomes"];
+    EXPECT_EQ(counts.contains("planner_timeout"), method == "external-2") << method;
+    EXPECT_EQ(counts.contains("planner_error"), method == "external-1") << method;
+  }
+  const std::string md = ReadText(dir / "summary.md");
+  EXPECT_NE(md.find("| planner_timeout |"), std::string::npos) << md;
+  EXPECT_NE(md.find("Planner time-outs: table-20 / external-2 / -: 2 of 2 attempts"),
+            std::string::npos)
+      << md;
   for (const json& r : ReadLines(dir / "rounds.jsonl")) {
     EXPECT_EQ(r["attempts"], 2);  // two failures in a row end the round
     EXPECT_EQ(r["stop"], "consecutive_failures");

@@ -44,18 +44,38 @@ constexpr const char* kOracleMethod = "oracle";
 
 /// A planner of a sweep: a built-in method, the ground-truth oracle or an external command.
 struct MethodSpec {
-  /// As given and as recorded: a library method ("dbp", "pca", ...), "oracle" or
-  /// "external:COMMAND".
+  /// The cell's name, as recorded (records, summary, plots, frame file names): a library method
+  /// ("dbp", "pca", ...), "oracle", an external planner's NAME (external:NAME=COMMAND), or, for
+  /// an external planner without one, "external-<i>" once ResolveMethodSpecs numbered it (empty
+  /// before).
   std::string name;
+  /// As given ("external:NAME=COMMAND", "pca", ...).
+  std::string text;
   bool external = false;
   bool oracle = false;           ///< the ground-truth oracle (oracle.h)
   Method method = Method::kDbp;  ///< the built-in method (unused for external and oracle)
   std::string command;           ///< the external COMMAND (unused for built-ins)
+  /// Whether the external COMMAND reads {config} (so the GMM variant matters to it).
+  bool uses_config = false;
 };
-/// Parses a library method name (dbp::ParseMethod), "oracle" or "external:COMMAND" (external.h
-/// says what COMMAND must hold). Throws std::invalid_argument naming `field` and the text
-/// otherwise.
+
+/// The longest external planner NAME [bytes].
+constexpr std::size_t kMaxExternalNameBytes = 32;
+
+/// Parses a library method name (dbp::ParseMethod), "oracle", "external:COMMAND" or
+/// "external:NAME=COMMAND" (external.h says what COMMAND must hold). NAME is what the cell is
+/// called: a lower-case letter, then lower-case letters, digits, '.' and '-', at most
+/// kMaxExternalNameBytes bytes, and neither a method name, "oracle", "external" nor
+/// "external-<digits>" (the automatic names). Text after "external:" that does not start with
+/// such a NAME and '=' is all COMMAND (so "external:OMP_NUM_THREADS=1 plan ..." is an unnamed
+/// command). Throws std::invalid_argument naming `field` and the text otherwise.
 MethodSpec ParseMethodSpec(const std::string& text, const std::string& field = "--method");
+
+/// Parses every method (ParseMethodSpec) and names the unnamed external planners "external-1",
+/// "external-2", ... in the order given. Throws std::invalid_argument naming `field` for an
+/// invalid method, one given twice, or two cells with the same name.
+std::vector<MethodSpec> ResolveMethodSpecs(const std::vector<std::string>& texts,
+                                           const std::string& field = "--method");
 
 /// Seeds first..last, both included.
 struct SeedRange {
@@ -89,9 +109,10 @@ struct SweepOptions {
   std::string scenario = "table-20";
   /// Planners (ParseMethodSpec), at least one, no repeats. Default {"dbp"}.
   std::vector<std::string> methods = {"dbp"};
-  /// GMM variants to sweep for the methods the mixture affects (dbp and external planners, whose
-  /// {config} carries it): "points2d", "weighted1d". Empty (default) = the planner config's mode.
-  /// pca and random run once, with variant "-".
+  /// GMM variants to sweep for the methods the mixture affects (dbp, and external planners whose
+  /// COMMAND reads {config}, which carries it): "points2d", "weighted1d". Empty (default) = the
+  /// planner config's mode. pca, random, the oracle and external planners without {config} run
+  /// once, with variant "-".
   std::vector<std::string> gmm_modes;
   /// Seeds. Default 1-1.
   SeedRange seeds{1, 1};
@@ -118,8 +139,8 @@ struct SweepOptions {
   /// The push's force guard [N] (TrialOptions::push_force_limit_n), in (0, 1e4]. Default 20 N.
   double push_force_limit_n = 20.0;
   /// If non-empty, every attempt's frame is saved here as a PNG with the planner's result drawn
-  /// over it (DrawOverlay), named <scenario>_<method>_<variant>_s<seed>_a<attempt>_<outcome>.png
-  /// (characters other than letters, digits, '-' and '.' become '_'). Created if missing.
+  /// over it (DrawOverlay), named FrameFileName(...). Created if missing. A frame that cannot be
+  /// written is counted and reported (SweepResult::frames_failed) and the sweep goes on.
   /// Default empty (none).
   std::string frames_dir;
 
@@ -127,11 +148,22 @@ struct SweepOptions {
   void Validate() const;
 };
 
+/// The longest scenario, method or variant part of a frame's file name [bytes].
+constexpr std::size_t kMaxFrameNamePartBytes = 48;
+
+/// The file name of an attempt's frame: <scenario>_<method>_<variant>_s<seed>_a<attempt>_
+/// <outcome>.png, each text part made safe and bounded by FileNamePart (scenario, method and
+/// variant to kMaxFrameNamePartBytes, the outcome to 40 bytes), so the name is always shorter
+/// than 255 bytes.
+std::string FrameFileName(const std::string& scenario, const std::string& method,
+                          const std::string& variant, uint64_t seed, int attempt,
+                          const std::string& outcome);
+
 /// One attempt of one round (a line of attempts.jsonl).
 struct AttemptRecord {
   std::string scenario;
   std::string method;   ///< MethodSpec::name
-  std::string variant;  ///< GMM mode ("points2d", "weighted1d") or "-" (pca, random)
+  std::string variant;  ///< GMM mode ("points2d", "weighted1d") or "-" (no mixture)
   uint64_t seed = 0;
   int attempt = 0;  ///< 0-based index in the round
   /// A trial outcome (trial.h: "success", "collision_on_descent", ...) or an external planner's
@@ -299,6 +331,13 @@ struct SweepPlan {
 /// --config is given.
 std::string DefaultPlannerConfigPath(const Scenario& scenario);
 
+/// The planner options of a scenario as sweeps and `dbp-sim trial` read them: the defaults, the
+/// scenario's `planner:` section, then `config_path` or, when it is empty,
+/// DefaultPlannerConfigPath(scenario). `config_source` (if given) receives the file read ("" for
+/// none). Throws std::invalid_argument or dbp::IoError naming the file and field.
+PlannerOptions ScenarioPlannerOptions(const Scenario& scenario, const std::string& config_path,
+                                      std::string* config_source = nullptr);
+
 /// Validates the options, loads the scenario and the planner config and lists the cells. Throws
 /// std::invalid_argument (or dbp::IoError for an unreadable config file) naming the field or file.
 SweepPlan PrepareSweep(const SweepOptions& options);
@@ -309,6 +348,11 @@ struct SweepProgress {
   int rounds_total = 0;
   int64_t attempts_done = 0;
   double elapsed_s = 0.0;  ///< since the sweep started [s]
+  /// External planner calls so far, and how many of them took longer than
+  /// kNearTimeoutFraction of the time-out (or timed out); the longest call [ms].
+  int64_t external_calls = 0;
+  int64_t external_slow_calls = 0;
+  double external_longest_ms = 0.0;
 };
 /// Called after every round, from the worker that finished it (calls are serialised).
 using ProgressCallback = std::function<void(const SweepProgress&)>;
@@ -318,7 +362,16 @@ struct SweepResult {
   std::vector<AttemptRecord> attempts;
   std::vector<RoundRecord> rounds;
   double wall_time_s = 0.0;  ///< the whole sweep [s]
+  /// Frames (SweepOptions::frames_dir) written and failed, and the first few failures' messages
+  /// (at most kMaxFrameErrors, each naming the file).
+  int64_t frames_written = 0;
+  int64_t frames_failed = 0;
+  std::vector<std::string> frame_errors;
+  /// Output files that could not be written (MergeSweeps: WriteSweepOutputs' list).
+  std::vector<std::string> output_problems;
 };
+/// The most frame failures SweepResult::frame_errors lists.
+constexpr std::size_t kMaxFrameErrors = 10;
 
 /// Runs every (seed, cell) round with `plan.options.jobs` worker threads. Each seed's scene is
 /// built, dropped and settled once (BuildScene, Populate(seed)) and every cell's round runs in a
@@ -333,14 +386,18 @@ SweepResult RunSweep(const SweepPlan& plan, const ProgressCallback& progress = n
 /// The run's description written to run.json: {"tool", "version", "command", "scenario",
 /// "scenario_hash", "seeds": {"first", "last"}, "shard": {"index", "count"}, "seed_list",
 /// "methods", "gmm_modes", "variants", "noise", "config_source", "planner_yaml",
-/// "round": {"max_attempts", "max_consecutive_failures"}, "external": {"timeout_s"}, "jobs",
-/// "wall_time_s", "attempts", "attempts_per_s"}.
+/// "round": {"max_attempts", "max_consecutive_failures"}, "external": {"timeout_s",
+/// "max_output_bytes", "commands": {NAME: COMMAND}}, "frames": {"dir", "written", "failed",
+/// "errors"}, "jobs", "wall_time_s", "attempts", "attempts_per_s", "settings"}. The external
+/// cells' commands are also in "settings" (as "external_commands"), which merge compares.
 nlohmann::json RunInfo(const SweepPlan& plan, const SweepResult& result, const std::string& command,
                        const std::string& version);
 
-/// Writes attempts.jsonl, rounds.jsonl, summary.json, summary.md, the plots and run.json into
-/// `dir` (created if missing). Throws dbp::IoError naming the file if one cannot be written.
-void WriteSweepOutputs(const std::string& dir, const std::vector<AttemptRecord>& attempts,
+/// Writes attempts.jsonl, rounds.jsonl, summary.json, summary.md, run.json and then the plots
+/// into `dir` (created if missing). Throws dbp::IoError naming the file if a record, summary or
+/// run.json cannot be written; a plot that cannot be written is not fatal: the returned list
+/// names each such file and why (empty when every file was written).
+std::vector<std::string> WriteSweepOutputs(const std::string& dir, const std::vector<AttemptRecord>& attempts,
                        const std::vector<RoundRecord>& rounds, const nlohmann::json& run_info);
 
 /// The records and run description of one sweep directory.
@@ -356,8 +413,8 @@ SweepDir ReadSweepDir(const std::string& dir);
 
 /// Merges sweep directories into `out_dir`: checks that runs of the same scenario used the same
 /// settings (version, scenario file, planner config, noise, round and external options; the
-/// message names both directories and the field), that no (scenario, method, variant, seed)
-/// round appears twice, then writes the union like WriteSweepOutputs with a run.json listing the
+/// message names both directories and the field), that an external cell name stands for the same
+/// command in every run, that no (scenario, method, variant, seed) round appears twice, then writes the union like WriteSweepOutputs with a run.json listing the
 /// merged runs. Returns the merged records. Throws std::invalid_argument for incompatible or
 /// overlapping inputs.
 SweepResult MergeSweeps(const std::vector<std::string>& dirs, const std::string& out_dir,

@@ -1,10 +1,13 @@
 // External planners: any grasp planner that runs as a command, tried in the same physics as the
-// built-in methods (`dbp-sim run --method external:'COMMAND'`).
+// built-in methods (`dbp-sim run --method external:'COMMAND'`, or external:NAME=COMMAND to name
+// the cell; experiment.h).
 //
 // For every attempt the sim writes the attempt's inputs into a fresh temporary directory, runs
 // COMMAND through /bin/sh with the placeholders below replaced by those files' paths (each path
-// shell-quoted), waits for it with a time-out, and reads the planner's answer back from {out} in
-// the schema `dbp plan --json` writes (dbp/json.h, PlanResultFromJson). Placeholders:
+// shell-quoted), waits for it with a time-out, and reads the planner's answer back from {out}.
+// The shell runs in the working directory of the process that runs the sweep (dbp-sim's), not in
+// the temporary directory: relative paths in COMMAND are relative to where dbp-sim was started.
+// Placeholders:
 //
 //   {depth}           depth as a 16-bit PNG in millimetres (0 = no reading); rounding to 1 mm
 //   {depth_npy}       depth as an NPY float32 (H, W) array in metres, exactly the rendered values
@@ -23,12 +26,16 @@
 // Only the files whose placeholders appear in COMMAND are written. COMMAND must contain {out} and
 // one of {depth} or {depth_npy}. Other text in braces is left as it is.
 //
-// The answer: exit status 0 with a JSON document in {out}, or exit status 3 (`dbp plan`'s "no
-// grasp") with a document whose status is "no_grasp". A document whose status is "no_grasp" (or
-// that lists no grasp) ends the round like a built-in planner finding nothing. Anything else is
-// that attempt's failure, with the reason: the time-out (the whole process group is killed),
-// another exit status or a signal, a missing or malformed {out}, or a grasp the trial cannot take
-// (see ToWorldGrasp in trial.h).
+// The answer (docs/experiments.md, docs/plan-answer.schema.json): the schema `dbp plan --json`
+// writes, read by dbp::PlanResultFromJson (dbp/json.h says which fields are required), and
+// consistent (CheckPlannerAnswer below: angle_deg against rotation, position_m against center_px
+// and reach_depth_m). Exit status 0 with a JSON document in {out}, or exit status 3 (`dbp plan`'s
+// "no grasp") with a document whose status is "no_grasp". A document whose status is "no_grasp"
+// (or that lists no grasp) ends the round like a built-in planner finding nothing. Anything else
+// is that attempt's failure, with the reason: the time-out (the whole process group is killed),
+// another exit status or a signal, a missing, oversized, malformed or inconsistent {out}, a
+// flood of output on stdout or stderr (killed at ExternalOptions::max_output_bytes), or a grasp
+// the trial cannot take (see ToWorldGrasp in trial.h).
 #pragma once
 
 #include <cstdint>
@@ -36,6 +43,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "dbp/planner.h"
@@ -45,9 +53,15 @@ namespace dbp::sim {
 
 /// How external planners are run.
 struct ExternalOptions {
-  /// Longest time one planner call may take [s], in (0, 86400]. Default 30 s: a generous bound
-  /// for a planner that loads a network per call (dbp plan takes about 20-50 ms).
-  double timeout_s = 30.0;
+  /// Longest time one planner call may take [s], in (0, 86400]. Default 120 s: four times a
+  /// classic planner of about 20 s per call (whose 95th percentile was 31 s), and ample for one
+  /// that loads a network per call (dbp plan takes about 20-50 ms). Calls that take more than
+  /// kNearTimeoutFraction of it are counted (SweepProgress) so that a sweep can warn early.
+  double timeout_s = 120.0;
+  /// Largest file the planner may write as {out}, stdout or stderr [bytes], in [1024, 2^40].
+  /// A planner that writes more is killed (with its process group) and the attempt is
+  /// planner_bad_output. Default 64 MiB (an answer is a few kB).
+  int64_t max_output_bytes = int64_t{64} << 20;
   /// Folder the per-attempt temporary directories are made in. Empty (default) = $TMPDIR, or
   /// /tmp when that is unset.
   std::string work_dir;
@@ -59,12 +73,17 @@ struct ExternalOptions {
   void Validate() const;
 };
 
+/// A call that takes longer than this fraction of ExternalOptions::timeout_s is "close to the
+/// time-out" (SweepProgress::external_slow_calls; dbp-sim run warns after the first).
+constexpr double kNearTimeoutFraction = 0.5;
+
 /// Why an external planner call failed.
 enum class PlannerFailure {
   kNone,       ///< it answered (with a grasp, or with "no grasp")
   kTimeout,    ///< it ran longer than ExternalOptions::timeout_s and was killed
   kExit,       ///< it exited with a status other than 0 (or 3 with "no grasp"), or by a signal
-  kBadOutput,  ///< {out} was missing or malformed, or its best grasp is not a top-down grasp
+  kBadOutput,  ///< {out} was missing, oversized, malformed or inconsistent, the planner flooded
+               ///< stdout or stderr, or its best grasp is not a top-down grasp
 };
 /// "none", "planner_timeout", "planner_error", "planner_bad_output": the last three are the
 /// attempt outcomes a sweep records for such failures.
@@ -82,6 +101,33 @@ std::string SubstitutePlaceholders(const std::string& command,
 
 /// Quotes `text` for /bin/sh ('...' with embedded quotes escaped).
 std::string ShellQuote(const std::string& text);
+
+/// Tolerances of the consistency checks of an answer (GraspConsistencyProblems).
+/// The closing direction of `rotation` (R_CG's first column x_G, on the image plane) against
+/// `angle_deg`, both taken as lines (modulo 180 degrees) [deg]. A rotation written with the
+/// gripper's axes as rows (R_GC instead of R_CG) mirrors the angle and fails it unless the angle
+/// is 0 or 90 degrees, where the two are the same line.
+constexpr double kAnswerAngleToleranceDeg = 1.0;
+/// `position_m` against `center_px` back-projected through the intrinsics at `reach_depth_m`
+/// (dbp::BackProject): across the optical axis [m] ...
+constexpr double kAnswerLateralToleranceM = 0.002;
+/// ... and along it: position_m's z against reach_depth_m [m].
+constexpr double kAnswerDepthToleranceM = 0.001;
+
+/// The consistency problems of one grasp of an answer, each naming the fields, the difference
+/// and the tolerance ("grasps[0].angle_deg: 157.5 but rotation's closing axis x_G (its first
+/// column) is at 22.5 degrees: 45 degrees apart, tolerance 1 ..."); empty if it is consistent.
+/// `path` prefixes the field names ("grasps[0]"). Also reports a reach_depth_m or width_m that
+/// is not > 0 and a closing axis with no component in the image plane.
+std::vector<std::string> GraspConsistencyProblems(const Grasp& grasp, const Intrinsics& intrinsics,
+                                                  const std::string& path);
+
+/// Reads an external planner's answer and lists every problem at once: the schema problems
+/// (dbp::PlanResultFromJson's collecting form, each naming the field and what was expected),
+/// then, if there are none, every grasp's consistency problems. Returns what could be read; the
+/// answer is valid iff nothing was appended to `problems`.
+PlanResult CheckPlannerAnswer(const nlohmann::json& document, const Intrinsics& intrinsics,
+                              std::vector<std::string>* problems);
 
 /// One external planner call's inputs.
 struct ExternalPlanInput {
@@ -104,6 +150,11 @@ struct ExternalPlanResult {
   /// meaningful when failure is kNone.
   PlanResult plan;
   double wall_ms = 0.0;  ///< the whole call: writing the inputs, the command, reading {out} [ms]
+  /// For a malformed or inconsistent answer, each problem (CheckPlannerAnswer); `reason` quotes
+  /// the first few.
+  std::vector<std::string> problems;
+  /// The command as run: COMMAND with the placeholders replaced.
+  std::string shell_command;
 };
 
 /// Runs `command` once on `input`. Never throws for what the command does (every failure becomes
@@ -121,6 +172,24 @@ struct ExternalRoundResult {
   /// towards max_consecutive_failures.
   std::vector<ExternalPlanResult> calls;
 };
+
+/// The empty container's depth [m] as RunExternalRound (and RunRound) renders it once per round:
+/// the scene without its objects, without noise. Empty when options.use_background is false.
+cv::Mat RenderBackground(const World& world, const RoundOptions& options);
+
+/// The frame attempt `index` of a round with `seed` plans on: world.Render() with the round's
+/// noise (options.noise) seeded as RunRound seeds it for that attempt.
+Frame RenderAttemptFrame(World& world, const RoundOptions& options, uint64_t seed, int index);
+
+/// The planner seed RunRound gives attempt `index` of a round with `seed` ({seed}).
+uint64_t AttemptPlannerSeed(uint64_t seed, int index);
+
+/// Everything RunExternalRound gives the planner at the round's first attempt on `world` as it is
+/// (after World::Populate): the frame, the background, the config, the seed, no avoid places.
+/// `dbp-sim render` and `dbp-sim check-external` write and run exactly this. When `frame` is
+/// given it receives the whole frame (ids, camera pose).
+ExternalPlanInput FirstAttemptInput(World& world, const RoundOptions& options, uint64_t seed,
+                                    Frame* frame = nullptr);
 
 /// RunRound (round.h) with `command` instead of dbp::Plan: the same rendering, noise, per-attempt
 /// seeds ({seed} is the seed RunRound gives the built-in planner), background, rebuild, trial,

@@ -3,6 +3,7 @@
 // same records give the same PNG bytes.
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -35,8 +36,13 @@ cv::Mat PlotGsr(const SweepSummary& summary, const std::string& scenario,
 cv::Mat PlotFailures(const SweepSummary& summary, const std::string& scenario,
                      const PlotOptions& options = PlotOptions());
 
-/// The file-name form of a scenario name: characters other than letters, digits, '.', '_' and
-/// '-' become '_'.
+/// A safe, bounded part of a file name: characters other than letters, digits, '.', '_' and '-'
+/// (and a leading '.') become '_', "" becomes "_", and a text longer than `max_bytes` (>= 16) is
+/// cut to max_bytes with its end replaced by '~' and 8 hex digits of a hash of the whole text,
+/// so that different long texts stay different.
+std::string FileNamePart(const std::string& text, std::size_t max_bytes);
+
+/// The file-name form of a scenario name: FileNamePart(scenario, 64).
 std::string PlotFileStem(const std::string& scenario);
 
 /// Writes gsr-<scenario>.png and failures-<scenario>.png into `dir` for every scenario of the
