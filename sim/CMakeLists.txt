@@ -35,7 +35,8 @@ target_compile_definitions(dbpsim PUBLIC DBP_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/r
 dbp_set_warnings(dbpsim)
 
 if(DBP_BUILD_TOOLS)
-  add_executable(dbp_sim_cli tools/dbp_sim_main.cpp tools/trial_command.cpp tools/run_command.cpp)
+  add_executable(dbp_sim_cli tools/dbp_sim_main.cpp tools/trial_command.cpp tools/run_command.cpp
+                             tools/external_command.cpp)
   set_target_properties(dbp_sim_cli PROPERTIES OUTPUT_NAME dbp-sim)
   target_link_libraries(dbp_sim_cli PRIVATE dbp::sim CLI11::CLI11 opencv_imgcodecs yaml-cpp)
   target_compile_definitions(dbp_sim_cli PRIVATE DBP_VERSION="${PROJECT_VERSION}")

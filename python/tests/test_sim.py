@@ -120,9 +120,8 @@ def test_python_planner_equals_the_same_planner_run_as_external(tmp_path):
     assert len(ext.attempts) >= 1
     assert all(a["outcome"] not in ("planner_error", "planner_bad_output", "planner_timeout")
                for a in ext.attempts), ext.attempts[0]["reason"]
-    # The variant names the GMM mode an external planner's {config} carries; a Python planner's
-    # cell has none ("-").
-    assert {a["variant"] for a in py.attempts} == {"-"}
+    # Neither the external planner (no {config}) nor the Python planner has a mixture: "-".
+    assert {a["variant"] for a in py.attempts} == {"-"} == {a["variant"] for a in ext.attempts}
     assert drop_timings(py.attempts, ["variant"]) == drop_timings(ext.attempts, ["variant"])
     assert drop_timings(py.rounds, ["variant"]) == drop_timings(ext.rounds, ["variant"])
     assert {r["method"] for r in py.rounds} == {"nearest"}

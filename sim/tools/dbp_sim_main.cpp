@@ -1,7 +1,10 @@
 // dbp-sim: the Bullet validation world on the command line.
 //
-//   dbp-sim render --scenario NAME|FILE --seed N --depth OUT.png [--labels OUT.png]
-//                  [--mask OUT.png] [--intrinsics OUT.json] [--noise MODEL]
+//   dbp-sim render --scenario NAME|FILE --seed N [--depth OUT.png] [--depth-npy OUT.npy]
+//                  [--labels OUT.png] [--mask OUT.png] [--intrinsics OUT.json]
+//                  [--background OUT.png] [--background-npy OUT.npy] [--config PLANNER.yaml]
+//                  [--planner-config OUT.yaml] [--noise MODEL]
+//   dbp-sim check-external COMMAND --scenario NAME|FILE [--seed N] [--config PLANNER.yaml]
 //   dbp-sim trial  --scenario NAME|FILE --seed N --method dbp|pca|random [--json OUT]
 //   dbp-sim run    --scenario NAME|FILE --method M [--method M2 ...] --seeds A-B [--jobs J]
 //                  [--noise MODEL] [--config PLANNER.yaml] [--shard i/N] [--gmm MODE ...] --out DIR
@@ -16,10 +19,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include "dbp/config.h"
 #include "dbp/io.h"
+#include "dbp/sim/experiment.h"
+#include "dbp/sim/external.h"
 #include "dbp/sim/noise.h"
 #include "dbp/sim/scenario.h"
 #include "dbp/sim/world.h"
+#include "external_command.h"
 #include "run_command.h"
 #include "trial_command.h"
 
@@ -32,23 +39,50 @@ struct RenderArgs {
   std::string labels_path;
   std::string mask_path;
   std::string intrinsics_path;
+  std::string depth_npy_path;
+  std::string background_path;
+  std::string background_npy_path;
+  std::string config_path;
+  std::string planner_config_path;
   std::string noise = "none";
 };
 
+// Writes what an external planner gets at the first attempt of the round of this seed
+// (dbp::sim::FirstAttemptInput): the same frame, noise, background and {config}.
 int RunRender(const RenderArgs& args) {
   using namespace dbp::sim;
-  NoiseOptions noise;
-  noise.models = ParseNoiseModels(args.noise, "--noise");
+  const std::vector<const std::string*> outputs = {
+      &args.depth_path,      &args.depth_npy_path,      &args.labels_path,
+      &args.mask_path,       &args.intrinsics_path,     &args.background_path,
+      &args.background_npy_path, &args.planner_config_path};
+  bool any = false;
+  for (const std::string* p : outputs) any |= !p->empty();
+  if (!any) {
+    throw std::invalid_argument(
+        "render: give at least one output (--depth, --depth-npy, --labels, --mask, "
+        "--intrinsics, --background, --background-npy, --planner-config)");
+  }
   const Scenario scenario = LoadScenario(args.scenario);
+  RoundOptions options;
+  options.noise.models = ParseNoiseModels(args.noise, "--noise");
+  options.planner = ScenarioPlannerOptions(scenario, args.config_path);
   World world(BuildScene(scenario, args.seed));
   const PopulateReport report = world.Populate(args.seed);
-  Frame frame = world.Render();
-  if (!noise.models.empty()) frame.depth_m = ApplyNoise(frame.depth_m, noise, args.seed);
+  Frame frame;
+  const ExternalPlanInput input = FirstAttemptInput(world, options, args.seed, &frame);
 
-  dbp::SaveDepthPng(args.depth_path, frame.depth_m, 0.001);
+  if (!args.depth_path.empty()) dbp::SaveDepthPng(args.depth_path, input.depth_m, 0.001);
+  if (!args.depth_npy_path.empty()) dbp::SaveNpy(args.depth_npy_path, input.depth_m);
   if (!args.labels_path.empty()) dbp::SavePng(args.labels_path, frame.ids);
-  if (!args.mask_path.empty()) dbp::SavePng(args.mask_path, frame.mask);
-  if (!args.intrinsics_path.empty()) dbp::SaveIntrinsicsJson(args.intrinsics_path, frame.intrinsics);
+  if (!args.mask_path.empty()) dbp::SavePng(args.mask_path, input.mask);
+  if (!args.intrinsics_path.empty()) dbp::SaveIntrinsicsJson(args.intrinsics_path, input.intrinsics);
+  if (!args.background_path.empty()) {
+    dbp::SaveDepthPng(args.background_path, input.background_m, 0.001);
+  }
+  if (!args.background_npy_path.empty()) dbp::SaveNpy(args.background_npy_path, input.background_m);
+  if (!args.planner_config_path.empty()) {
+    dbp::WriteFileBytes(args.planner_config_path, input.config_yaml);
+  }
 
   std::cout << "scenario " << scenario.name << ", seed " << args.seed << ": "
             << world.PresentIds().size() << " of " << world.object_count()
@@ -56,10 +90,15 @@ int RunRender(const RenderArgs& args) {
             << " removed (left the container), "
             << (report.settle.settled ? "settled" : "NOT settled (timed out)") << " after "
             << report.drop_steps + report.settle.steps << " steps ("
-            << report.wall_time_s << " s); noise " << args.noise << "\n"
-            << "wrote " << args.depth_path;
-  for (const std::string* p : {&args.labels_path, &args.mask_path, &args.intrinsics_path}) {
-    if (!p->empty()) std::cout << ", " << *p;
+            << report.wall_time_s << " s); noise " << args.noise << "; planner seed {seed} = "
+            << input.seed << "\n"
+            << "wrote";
+  const char* separator = " ";
+  for (const std::string* p : outputs) {
+    if (!p->empty()) {
+      std::cout << separator << *p;
+      separator = ", ";
+    }
   }
   std::cout << "\n";
   return 0;
@@ -92,34 +131,50 @@ int main(int argc, char** argv) {
       ->required();
   render->add_option("--seed", render_args.seed, "Seed of the object draw and the drop poses")
       ->capture_default_str();
-  render
-      ->add_option("--depth", render_args.depth_path,
-                   "Output: 16-bit PNG depth in millimetres (0 = no reading)")
-      ->required();
+  render->add_option("--depth", render_args.depth_path,
+                     "Output: 16-bit PNG depth in millimetres (0 = no reading), {depth}");
+  render->add_option("--depth-npy", render_args.depth_npy_path,
+                     "Output: NPY float32 depth in metres, exactly the rendered values, "
+                     "{depth_npy}");
   render->add_option("--labels", render_args.labels_path,
                      "Output: 16-bit PNG object ids (0 = container/nothing, 1 + i = object i)");
   render->add_option("--mask", render_args.mask_path,
                      "Output: 8-bit PNG workspace mask (255 = the container's interior)");
   render->add_option("--intrinsics", render_args.intrinsics_path,
-                     "Output: JSON intrinsics {fx, fy, cx, cy, width, height}");
+                     "Output: JSON intrinsics {fx, fy, cx, cy, width, height}, {intrinsics}");
+  render->add_option("--background", render_args.background_path,
+                     "Output: the empty container's depth, 16-bit PNG in millimetres, "
+                     "{background}");
+  render->add_option("--background-npy", render_args.background_npy_path,
+                     "Output: the empty container's depth, NPY float32 in metres, "
+                     "{background_npy}");
+  render->add_option("--config", render_args.config_path,
+                     "Planner options YAML read as dbp-sim run reads it (default: the "
+                     "scenario's), for --planner-config");
+  render->add_option("--planner-config", render_args.planner_config_path,
+                     "Output: the planner options as YAML, {config}");
   render
       ->add_option("--noise", render_args.noise,
-                   "Noise: none, or gaussian, gamma, dropout, quantise joined by '+'")
+                   "Noise: none, or gaussian, gamma, dropout, quantise joined by '+'; seeded "
+                   "as the round's first attempt, so the files are what an external planner "
+                   "gets there")
       ->capture_default_str();
 
   const std::function<int()> run_trial = dbp::sim::cli::AddTrialCommand(app);
+  const std::function<int()> run_check = dbp::sim::cli::AddCheckExternalCommand(app);
   std::string command_line;
   for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + QuoteArgument(argv[i]);
   const std::function<int()> run_sweep = dbp::sim::cli::AddRunCommand(app, command_line);
   const std::function<int()> run_merge = dbp::sim::cli::AddMergeCommand(app, command_line);
   CLI::App* run = app.get_subcommand("run");
   CLI::App* merge = app.get_subcommand("merge");
+  CLI::App* check = app.get_subcommand("check-external");
 
   const std::string first = argc >= 2 ? argv[1] : "";
   if (!first.empty() && first[0] != '-' && first != "render" && first != "trial" &&
-      first != "run" && first != "merge") {
+      first != "run" && first != "merge" && first != "check-external") {
     std::cerr << "dbp-sim: error: unknown command '" << argv[1]
-              << "' (expected render, trial, run or merge)\n";
+              << "' (expected render, trial, run, merge or check-external)\n";
     return 2;
   }
   try {
@@ -132,6 +187,7 @@ int main(int argc, char** argv) {
     if (render->parsed()) return RunRender(render_args);
     if (run->parsed()) return run_sweep();
     if (merge->parsed()) return run_merge();
+    if (check->parsed()) return run_check();
     return run_trial();
   } catch (const std::invalid_argument& e) {
     std::cerr << "dbp-sim: error: " << e.what() << "\n";

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -15,6 +16,7 @@
 #include "dbp/io.h"
 #include "dbp/sim/experiment.h"
 #include "descent_options.h"
+#include "guarded.h"
 
 #ifndef DBP_VERSION
 #define DBP_VERSION "unknown"
@@ -22,10 +24,6 @@
 
 namespace dbp::sim::cli {
 namespace {
-
-constexpr int kExitOk = 0;
-constexpr int kExitInternal = 1;
-constexpr int kExitBadInput = 2;
 
 struct RunArgs {
   std::string scenario;
@@ -152,10 +150,42 @@ int RunSweepCommand(const RunArgs& args, const std::string& command_line) {
             << plan.cells.size() << " planners = " << plan.seeds.size() * plan.cells.size()
             << " rounds, " << options.jobs << (options.jobs == 1 ? " job" : " jobs")
             << (plan.config_source.empty() ? "" : ", planner config " + plan.config_source) << '\n';
-  const SweepResult result = RunSweep(plan, [&](const SweepProgress& p) { printer.Update(p); });
+  std::set<std::string> named;
+  for (const SweepPlan::Cell& c : plan.cells) {
+    if (c.method.external && named.insert(c.method.name).second) {
+      std::cerr << "dbp-sim run: " << c.method.name << " = external:" << c.method.command << '\n';
+    }
+  }
+  bool warned = false;
+  const double timeout_s = options.external.timeout_s;
+  const SweepResult result = RunSweep(plan, [&](const SweepProgress& p) {
+    printer.Update(p);
+    if (!warned && p.external_slow_calls > 0) {
+      warned = true;
+      char line[512];
+      std::snprintf(line, sizeof(line),
+                    "dbp-sim run: warning: %lld of the first %lld external planner calls took "
+                    "more than %.0f %% of --external-timeout %g s (the longest %.1f s); calls "
+                    "past it count as planner_timeout: raise --external-timeout if that is "
+                    "normal for this planner\n",
+                    static_cast<long long>(p.external_slow_calls),
+                    static_cast<long long>(p.external_calls), 100.0 * kNearTimeoutFraction,
+                    timeout_s, p.external_longest_ms / 1000.0);
+      std::cerr << line << std::flush;
+    }
+  });
 
   const nlohmann::json run = RunInfo(plan, result, command_line, DBP_VERSION);
-  WriteSweepOutputs(args.out, result.attempts, result.rounds, run);
+  const std::vector<std::string> unwritten =
+      WriteSweepOutputs(args.out, result.attempts, result.rounds, run);
+  for (const std::string& u : unwritten) std::cerr << "dbp-sim run: warning: " << u << '\n';
+  if (result.frames_failed > 0) {
+    std::cerr << "dbp-sim run: warning: " << result.frames_failed << " of "
+              << result.frames_failed + result.frames_written
+              << " frames could not be written (the records are complete; run.json lists the "
+                 "first failures), e.g. "
+              << result.frame_errors.front() << '\n';
+  }
   std::cout << SummaryToMarkdown(Summarize(result.attempts, result.rounds));
   char rate[64];
   std::snprintf(rate, sizeof(rate), "%.2f",
@@ -180,23 +210,13 @@ int RunMergeCommand(const MergeArgs& args, const std::string& command_line) {
     }
     throw;
   }
+  for (const std::string& u : merged.output_problems) {
+    std::cerr << "dbp-sim merge: warning: " << u << '\n';
+  }
   std::cout << SummaryToMarkdown(Summarize(merged.attempts, merged.rounds));
   std::cout << "\nmerged " << args.dirs.size() << " directories into " << args.out << ": "
             << merged.rounds.size() << " rounds, " << merged.attempts.size() << " attempts\n";
   return kExitOk;
-}
-
-template <typename F>
-int Guarded(const char* name, F f) {
-  try {
-    return f();
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "dbp-sim " << name << ": error: " << e.what() << '\n';
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::cerr << "dbp-sim " << name << ": error: " << e.what() << '\n';
-    return kExitInternal;
-  }
 }
 
 }  // namespace
@@ -212,8 +232,9 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
       ->required();
   cmd->add_option("--method", args->methods,
                   "Planner: dbp, pca, random, oracle (the world's ground truth) or "
-                  "external:'COMMAND' (repeat for several; "
-                  "docs/experiments.md lists the COMMAND placeholders)")
+                  "external:'COMMAND' (named external-1, external-2, ... in order) or "
+                  "external:'NAME=COMMAND' (NAME: a-z, then a-z 0-9 . -); repeat for several; "
+                  "docs/experiments.md lists the COMMAND placeholders and the answer's schema")
       ->required()
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
@@ -240,7 +261,8 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
                   "End a round after this many failed attempts in a row")
       ->capture_default_str();
   cmd->add_option("--external-timeout", args->external_timeout_s,
-                  "Time-out of one external planner call [s]")
+                  "Time-out of one external planner call [s]; a warning is printed when calls "
+                  "take more than half of it")
       ->capture_default_str();
   cmd->add_option("--external-dir", args->external_dir,
                   "Make external planners' per-attempt directories here (default $TMPDIR)");

@@ -45,17 +45,12 @@ int RunTrialCommand(const TrialArgs& args) {
   const Scene scene = BuildScene(scenario, args.seed);
 
   RoundOptions options;
-  if (!scenario.planner_yaml.empty()) {
-    options.planner =
-        ParsePlannerConfig(scenario.planner_yaml, scenario.source + " (planner section)");
-  }
-  const std::string config =
-      args.config_path.empty() ? DefaultPlannerConfigPath(scenario) : args.config_path;
-  if (!config.empty()) options.planner = LoadPlannerConfig(config, options.planner);
+  options.planner = ScenarioPlannerOptions(scenario, args.config_path);
   const MethodSpec method = ParseMethodSpec(args.method, "--method");
   if (method.external) {
     throw std::invalid_argument("--method: dbp-sim trial runs built-in planners and the oracle; "
-                                "use dbp-sim run for external:'COMMAND'");
+                                "use dbp-sim run for external:'COMMAND' (or dbp-sim "
+                                "check-external for one call)");
   }
   if (!method.oracle) options.planner.method = method.method;
   options.noise.models = ParseNoiseModels(args.noise, "--noise");

@@ -47,9 +47,10 @@ class SimCliTest : public ::testing::Test {
     dir_ = test::TempDir(std::string("sim_cli_test/") + info->name());
   }
 
-  // Runs dbp-sim with the arguments (each quoted); captures stdout, stderr and the exit code.
-  Outcome Sim(const std::vector<std::string>& args) const {
-    std::string command = Quote(DBP_SIM_CLI_PATH);
+  // Runs dbp-sim with the arguments (each quoted), in `cwd` if given; captures stdout, stderr and
+  // the exit code.
+  Outcome Sim(const std::vector<std::string>& args, const std::string& cwd = "") const {
+    std::string command = (cwd.empty() ? "" : "cd " + Quote(cwd) + " && ") + Quote(DBP_SIM_CLI_PATH);
     for (const std::string& a : args) command += " " + Quote(a);
     const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
     command += " > " + Quote(out.string()) + " 2> " + Quote(err.string()) + " < /dev/null";
@@ -207,8 +208,158 @@ TEST_F(SimCliTest, BadRunInputNamesTheField) {
 TEST_F(SimCliTest, BadRenderAndTrialInputExitTwo) {
   ExpectBadInput({"render", "--scenario", "table-20", "--seed", "x", "--depth", Path("d.png")},
                  {"--seed"});
+  ExpectBadInput({"render", "--scenario", "table-20", "--seed", "1"}, {"at least one output"});
   ExpectBadInput({"trial", "--scenario", "table-20", "--method", "magic"}, {"--method"});
   ExpectBadInput({"fly"}, {"fly"});
+}
+
+// ---- external planners ----
+
+std::string FakePlannerPath() {
+  return (test::SourceDir() / "tests" / "sim" / "fake_planner.py").string();
+}
+
+std::string FakePlanner(const std::string& mode) {
+  return "python3 " + Quote(FakePlannerPath()) + " " + mode + " {intrinsics} {out} # {depth}";
+}
+
+TEST_F(SimCliTest, RenderWritesExactlyWhatAnExternalPlannerGets) {
+  // The planner keeps copies of its first attempt's inputs and answers "no grasp".
+  const std::string keep = Path("seen");
+  fs::create_directories(keep);
+  const std::string command =
+      "external:cp {depth_npy} {depth} {background_npy} {background} {intrinsics} {mask} "
+      "{config} " + Quote(keep) + " && echo {seed} > " + Quote(keep + "/seed.txt") +
+      " && echo '{\"status\": \"no_grasp\", \"grasps\": []}' > {out}";
+  Outcome o = Sim({"run", "--scenario", "table-20", "--method", command, "--seeds", "3",
+                   "--noise", "gaussian", "--progress", "none", "--out", Path("sweep")});
+  ASSERT_EQ(o.code, 0) << o.err;
+  o = Sim({"render", "--scenario", "table-20", "--seed", "3", "--noise", "gaussian",
+           "--depth-npy", Path("depth.npy"), "--depth", Path("depth.png"), "--background-npy",
+           Path("background.npy"), "--background", Path("background.png"), "--intrinsics",
+           Path("intrinsics.json"), "--mask", Path("mask.png"), "--planner-config",
+           Path("config.yaml")});
+  ASSERT_EQ(o.code, 0) << o.err;
+  for (const char* f : {"depth.npy", "depth.png", "background.npy", "background.png",
+                        "intrinsics.json", "mask.png", "config.yaml"}) {
+    const std::string rendered = ReadText(Path(f)), given = ReadText(keep + "/" + f);
+    EXPECT_FALSE(rendered.empty()) << f;
+    EXPECT_TRUE(rendered == given) << f << " differs from what the planner got";
+  }
+  std::string seed = ReadText(keep + "/seed.txt");
+  seed.pop_back();
+  EXPECT_NE(o.out.find("planner seed {seed} = " + seed + "\n"), std::string::npos) << o.out;
+}
+
+TEST_F(SimCliTest, NamedExternalCellsInTheSummaryAndRunJson) {
+  const std::string command = FakePlanner("no-grasp");
+  const Outcome o = Sim({"run", "--scenario", "table-20", "--method", "pca", "--method",
+                         "external:fake=" + command, "--method", "external:" + command + " ",
+                         "--seeds", "1", "--max-attempts", "1", "--progress", "none", "--out",
+                         Path("named")});
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.out.find("| table-20 | fake | - | 1 |"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("| table-20 | external-1 | - | 1 |"), std::string::npos) << o.out;
+  EXPECT_NE(o.err.find("fake = external:" + command), std::string::npos) << o.err;
+  const json run = json::parse(ReadText(Path("named/run.json")));
+  EXPECT_EQ(run["external"]["commands"]["fake"], command);
+  EXPECT_EQ(run["external"]["commands"]["external-1"], command + " ");
+  // Shards of it merge under the same names.
+  for (const char* shard : {"0/2", "1/2"}) {
+    const Outcome part = Sim({"run", "--scenario", "table-20", "--method", "external:fake=" + command,
+                              "--seeds", "1-2", "--max-attempts", "1", "--shard", shard,
+                              "--progress", "none", "--out", Path(std::string("part") + shard[0])});
+    ASSERT_EQ(part.code, 0) << part.err;
+  }
+  const Outcome merged = Sim({"merge", Path("part0"), Path("part1"), "--out", Path("all")});
+  ASSERT_EQ(merged.code, 0) << merged.err;
+  EXPECT_NE(merged.out.find("| table-20 | fake | - | 2 |"), std::string::npos) << merged.out;
+}
+
+TEST_F(SimCliTest, ALongExternalCommandWithFramesDoesNotBreakTheSweep) {
+  const std::string command = "external:" + FakePlanner("good") + " " + std::string(400, 'x');
+  const Outcome o = Sim({"run", "--scenario", "table-20", "--method", command, "--seeds", "2",
+                         "--max-attempts", "2", "--progress", "none", "--frames", Path("frames"),
+                         "--out", Path("long")});
+  ASSERT_EQ(o.code, 0) << o.err;
+  const std::vector<json> attempts = [&] {
+    std::vector<json> out;
+    std::ifstream in(Path("long/attempts.jsonl"));
+    for (std::string line; std::getline(in, line);) out.push_back(json::parse(line));
+    return out;
+  }();
+  ASSERT_FALSE(attempts.empty());
+  for (const json& a : attempts) {
+    EXPECT_EQ(a["method"], "external-1");
+    const std::string name = "table-20_external-1_-_s2_a" +
+                             std::to_string(a["attempt"].get<int>()) + "_" +
+                             a["outcome"].get<std::string>() + ".png";
+    EXPECT_TRUE(fs::is_regular_file(Path("frames/" + name))) << name;
+  }
+}
+
+TEST_F(SimCliTest, AFrameThatCannotBeWrittenIsReportedAndTheRecordsAreKept) {
+  // Directories where the pictures of attempt 0 would go, whatever the outcome.
+  for (const char* outcome : {"success", "collision_on_descent", "empty_grasp", "slipped",
+                              "out_of_reach", "initial_collision"}) {
+    fs::create_directories(Path(std::string("frames/table-20_random_-_s2_a0_") + outcome + ".png"));
+  }
+  const Outcome o = Sim({"run", "--scenario", "table-20", "--method", "random", "--seeds", "2",
+                         "--max-attempts", "2", "--progress", "none", "--frames", Path("frames"),
+                         "--out", Path("out")});
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.err.find("1 of 2 frames could not be written"), std::string::npos) << o.err;
+  std::ifstream in(Path("out/attempts.jsonl"));
+  int lines = 0;
+  for (std::string line; std::getline(in, line);) ++lines;
+  EXPECT_EQ(lines, 2);
+  EXPECT_EQ(json::parse(ReadText(Path("out/run.json")))["frames"]["failed"], 1);
+}
+
+TEST_F(SimCliTest, RunWarnsWhenCallsComeCloseToTheTimeOut) {
+  const Outcome o = Sim({"run", "--scenario", "table-20", "--method",
+                         "external:" + FakePlanner("sleep-0.5"), "--seeds", "1",
+                         "--max-attempts", "1", "--external-timeout", "0.8", "--progress",
+                         "none", "--out", Path("slow")});
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.err.find("warning: 1 of the first 1 external planner calls took more than 50 % of "
+                       "--external-timeout 0.8 s"),
+            std::string::npos)
+      << o.err;
+}
+
+TEST_F(SimCliTest, CheckExternalListsEveryProblemOfTheAnswer) {
+  Outcome o = Sim({"check-external", FakePlanner("good"), "--scenario", "table-20", "--seed", "1"});
+  EXPECT_EQ(o.code, 0) << o.out << o.err;
+  EXPECT_NE(o.out.find("valid answer: 1 grasp"), std::string::npos) << o.out;
+  o = Sim({"check-external", FakePlanner("transposed"), "--scenario", "table-20"});
+  EXPECT_EQ(o.code, 3) << o.out << o.err;
+  EXPECT_NE(o.out.find("planner_bad_output: 1 problem\n"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("transposed"), std::string::npos) << o.out;
+  o = Sim({"check-external", FakePlanner("many-problems"), "--scenario", "table-20"});
+  EXPECT_EQ(o.code, 3) << o.out << o.err;
+  EXPECT_NE(o.out.find("3 problems"), std::string::npos) << o.out;
+  for (const char* field : {"grasps[0].center_px", "grasps[0].width_m", "grasps[0].rotation"}) {
+    EXPECT_NE(o.out.find(std::string("  - ") + field), std::string::npos) << field << o.out;
+  }
+  o = Sim({"check-external", FakePlanner("no-grasp"), "--scenario", "table-20"});
+  EXPECT_EQ(o.code, 0) << o.out << o.err;
+  EXPECT_NE(o.out.find("valid answer: no grasp: nothing here"), std::string::npos) << o.out;
+  ExpectBadInput({"check-external", "plan {depth}", "--scenario", "table-20"}, {"COMMAND", "{out}"});
+  ExpectBadInput({"check-external", FakePlanner("good"), "--scenario", "nowhere"}, {"nowhere"});
+}
+
+TEST_F(SimCliTest, RelativePathsInACommandAreRelativeToTheWorkingDirectory) {
+  // The planner script exists only as ./planner.py in the directory dbp-sim is started in.
+  const fs::path work = dir_ / "work";
+  fs::create_directories(work);
+  fs::copy_file(FakePlannerPath(), work / "planner.py");
+  const std::string command = "python3 ./planner.py good {intrinsics} {out} # {depth}";
+  Outcome o = Sim({"check-external", command, "--scenario", "table-20"}, work.string());
+  EXPECT_EQ(o.code, 0) << o.out << o.err;
+  o = Sim({"check-external", command, "--scenario", "table-20"}, dir_.string());
+  EXPECT_EQ(o.code, 3) << o.out << o.err;  // no ./planner.py there: the planner fails
+  EXPECT_NE(o.out.find("planner_error"), std::string::npos) << o.out;
 }
 
 }  // namespace
