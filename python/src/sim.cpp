@@ -601,6 +601,12 @@ void BindSweeps(py::module_& m) {
               library_methods.end()) {
             throw py::value_error("planners: '" + name + "' is also in methods");
           }
+          for (const SweepPlan::Cell& c : plan.cells) {
+            if (c.method.name == name) {
+              throw py::value_error("planners: '" + name + "' is also the name of " +
+                                    c.method.text);
+            }
+          }
           SweepPlan::Cell cell = base;
           cell.method = MethodSpec();
           cell.method.name = name;

@@ -160,6 +160,9 @@ def test_sweep_option_errors():
         dbp.sim.sweep(scenario="table-20", jbos=2)
     with pytest.raises(ValueError, match=r"planners: 'pca' is also in methods"):
         dbp.sim.sweep(methods=["pca"], planners={"pca": nearest_point_planner})
+    with pytest.raises(ValueError, match=r"planners: 'mine' is also the name of external:mine="):
+        dbp.sim.sweep(methods=["external:mine=p {depth} {out}"],
+                      planners={"mine": nearest_point_planner})
     with pytest.raises(ValueError, match=r"round.max_attempts|max_attempts"):
         dbp.sim.RoundOptions(max_attempts=0)
     with pytest.raises(ValueError, match=r"round.avoid_radius_m"):

@@ -285,9 +285,14 @@ std::vector<std::string> GraspConsistencyProblems(const Grasp& g, const Intrinsi
 
 namespace {
 
+// At most kMaxPlanJsonProblems, like the schema's (an answer may list a million grasps).
 void AppendConsistencyProblems(const PlanResult& plan, const Intrinsics& intrinsics,
                                std::vector<std::string>* problems) {
   for (std::size_t i = 0; i < plan.grasps.size(); ++i) {
+    if (problems->size() >= kMaxPlanJsonProblems) {
+      problems->push_back("(further problems not listed)");
+      return;
+    }
     for (std::string& p : GraspConsistencyProblems(plan.grasps[i], intrinsics,
                                                     "grasps[" + std::to_string(i) + "]")) {
       problems->push_back(std::move(p));

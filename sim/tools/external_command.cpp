@@ -33,8 +33,10 @@ struct CheckArgs {
 };
 
 int RunCheck(const CheckArgs& args) {
-  const std::string command =
-      args.command.compare(0, 9, "external:") == 0 ? args.command.substr(9) : args.command;
+  // As after external: in run --method, or the whole method with an optional NAME=.
+  const std::string command = args.command.compare(0, 9, "external:") == 0
+                                  ? ParseMethodSpec(args.command, "COMMAND").command
+                                  : args.command;
   ValidateExternalCommand(command, "COMMAND");
   ExternalOptions external;
   external.timeout_s = args.timeout_s;
@@ -103,7 +105,7 @@ std::function<int()> AddCheckExternalCommand(CLI::App& app) {
       "list every problem of its answer");
   cmd->add_option("COMMAND", args->command,
                   "The planner command with placeholders (as after external: in run --method; "
-                  "a leading external: is accepted)")
+                  "a whole external:[NAME=]COMMAND is accepted)")
       ->required();
   cmd->add_option("--scenario", args->scenario,
                   "Built-in scenario (table-20, bin-45, cosmetics) or a scenario YAML file")

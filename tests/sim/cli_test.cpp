@@ -332,6 +332,9 @@ TEST_F(SimCliTest, CheckExternalListsEveryProblemOfTheAnswer) {
   Outcome o = Sim({"check-external", FakePlanner("good"), "--scenario", "table-20", "--seed", "1"});
   EXPECT_EQ(o.code, 0) << o.out << o.err;
   EXPECT_NE(o.out.find("valid answer: 1 grasp"), std::string::npos) << o.out;
+  // The whole --method value is accepted too, NAME= and all.
+  o = Sim({"check-external", "external:fake=" + FakePlanner("good"), "--scenario", "table-20"});
+  EXPECT_EQ(o.code, 0) << o.out << o.err;
   o = Sim({"check-external", FakePlanner("transposed"), "--scenario", "table-20"});
   EXPECT_EQ(o.code, 3) << o.out << o.err;
   EXPECT_NE(o.out.find("planner_bad_output: 1 problem\n"), std::string::npos) << o.out;

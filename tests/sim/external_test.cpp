@@ -209,6 +209,16 @@ TEST(AnswerConsistencyTest, PositionAgainstCentreAndReachDepth) {
   EXPECT_TRUE(Contains(Joined(Problems(Answer(g))), "grasps[0].reach_depth_m: expected > 0 m"));
 }
 
+TEST(AnswerConsistencyTest, AFloodOfInconsistentGraspsIsListedOnlyInPart) {
+  json g = GraspJson(320, 240, 30.0, 0.6);
+  g["angle_deg"] = 80.0;
+  json doc = {{"status", "ok"}, {"grasps", json::array()}};
+  for (int i = 0; i < 500; ++i) doc["grasps"].push_back(g);
+  const std::vector<std::string> problems = Problems(doc);
+  EXPECT_EQ(problems.size(), kMaxPlanJsonProblems + 1);
+  EXPECT_EQ(problems.back(), "(further problems not listed)");
+}
+
 TEST(AnswerConsistencyTest, AClosingAxisAlongTheOpticalAxisIsNamed) {
   json g = GraspJson(320, 240, 0.0, 0.6);
   g["rotation"] = {{0, 0, 1}, {0, 1, 0}, {-1, 0, 0}};  // x_G = +z_C
