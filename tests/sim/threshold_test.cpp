@@ -2,17 +2,22 @@
 // and a declutter rate (DR) on a small fixed set of seeds. The thresholds come from the full
 // sweep of docs/results.md, and a planner that always grasps at the image centre must fail them.
 //
-// Derivation (rerun with the command in docs/results.md, seeds 1-40, and update the table below
-// with the lower ends of its 95 % Wilson intervals):
-//   threshold = lower end of the full sweep's 95 % interval (GSR), or its point value (DR),
-//               minus a margin, rounded down to a whole per cent.
-// The margin covers the spread of a rate measured on a few seeds (40-70 attempts): two
-// standard deviations of a proportion near 0.6 over 40 attempts, 2 * sqrt(0.6 * 0.4 / 40) = 0.15,
-// for the GSR, and half the point value for the DR (a round ends after three failures in a row,
-// so a DR over three rounds swings more). The seeds are not among the full sweep's 1-40, so the
-// gate checks the planners on scenes the thresholds were not measured on.
+// Derivation (rerun with the command in docs/results.md, seeds 1-40, failure memory on, and update
+// the table below with the lower ends of its 95 % Wilson intervals):
+//   GSR threshold = the lower end L of the full sweep's 95 % interval minus two standard deviations
+//                   of a proportion L measured over 40 attempts, 2 * sqrt(L (1 - L) / 40), rounded
+//                   down to a whole per cent, and at least 1 % (so that no success at all fails);
+//   DR threshold  = the full sweep's DR minus two standard errors of a mean over the case's
+//                   seeds, 2 * S / sqrt(seeds), with S the standard deviation of the 40 rounds' DRs
+//                   in the full sweep, rounded down to 0.1 %, and at least 0.1 % (so that no
+//                   object removed at all fails).
+// Every case runs as many seeds as give about 40 attempts at the full sweep's attempts per round,
+// then more, one at a time, until it has 40 attempts (at most 16 seeds).
+// The seeds are not among the full sweep's 1-40, so the gate checks the planners on scenes the
+// thresholds were not measured on.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <string>
@@ -23,55 +28,69 @@
 namespace dbp::sim {
 namespace {
 
-// Seeds of every case: 101 onwards, not in the full sweep (1-40); as many per scenario as give
-// about 40 attempts or more for every method (a round of the bin or the cosmetics lasts 5-7
-// attempts in the full sweep, one of table-20 13-19).
+// Seeds of every case: 101 onwards, not in the full sweep (1-40); as many per case as give about
+// 40 attempts at the full sweep's attempts per round (at least 2, at most 12).
 constexpr uint64_t kFirstSeed = 101;
-uint64_t SeedCount(const std::string& scenario, const std::string& method) {
-  if (scenario == "table-20") return 3;
-  // With failure memory the oracle's pile rounds last 20-22 attempts (full sweep), and its
-  // attempts cost about a second: two seeds give the 40 attempts of the margin.
-  return method == "oracle" ? 2 : 8;
-}
 
 struct Case {
   std::string scenario;
   std::string method;
   double full_gsr_low;  ///< lower end of the full sweep's 95 % GSR interval (docs/results.md)
   double full_dr;       ///< the full sweep's DR
-  bool failure_memory = false;  ///< the full sweep's --failure-memory
-  double MinGsr() const { return std::floor(100.0 * (full_gsr_low - 0.15)) / 100.0; }
-  double MinDr() const { return std::floor(100.0 * (0.5 * full_dr)) / 100.0; }
+  double full_dr_sd;    ///< standard deviation of the full sweep's per-round DRs
+  double full_attempts_per_round;  ///< the full sweep's attempts / rounds
+  double MinGsr() const {
+    const double margin = 2.0 * std::sqrt(full_gsr_low * (1.0 - full_gsr_low) / 40.0);
+    return std::max(0.01, std::floor(100.0 * (full_gsr_low - margin)) / 100.0);
+  }
+  double MinDr() const {
+    const double margin = 2.0 * full_dr_sd / std::sqrt(static_cast<double>(Seeds()));
+    return std::max(0.001, std::floor(1000.0 * (full_dr - margin)) / 1000.0);
+  }
+  uint64_t Seeds() const {
+    return static_cast<uint64_t>(std::clamp(std::ceil(40.0 / full_attempts_per_round), 2.0, 12.0));
+  }
 };
 
 void PrintTo(const Case& c, std::ostream* os) { *os << c.scenario << "/" << c.method; }
 
 std::string Name(const ::testing::TestParamInfo<Case>& info) {
   std::string s = info.param.scenario + "_" + info.param.method;
-  for (char& c : s) {
-    if (c == '-') c = '_';
+  std::string out;
+  for (char c : s) {
+    if (c == '-') {
+      out += '_';
+    } else if (c == '+') {
+      out += "_plus";
+    } else {
+      out += c;
+    }
   }
-  return s;
+  return out;
 }
 
-// The full sweep's numbers, from docs/results.md (DBP: the points2d variant, the default).
+// The full sweep's numbers, from docs/results.md: seeds 1-40, failure memory on, noise-free (DBP:
+// the points2d variant, the default). The oracle's floor guards the world: a change of the world
+// that makes good grasps fail more often drops it below and fails here.
 const std::vector<Case>& Cases() {
   static const std::vector<Case> cases = {
-      // scenario, method, full sweep: GSR 95 % interval's lower end, DR
-      {"table-20", "dbp", 0.683, 0.682},   // 546 / 763 = 71.6 % (68.3-74.6 %)
-      {"table-20", "pca", 0.651, 0.451},   // 361 / 522 = 69.2 % (65.1-73.0 %)
-      {"table-20", "random", 0.545, 0.380},  // 304 / 517 = 58.8 % (54.5-63.0 %)
-      {"bin-45", "dbp", 0.309, 0.056},     // 101 / 278 = 36.3 % (30.9-42.1 %)
-      {"bin-45", "pca", 0.368, 0.072},     // 128 / 303 = 42.2 % (36.8-47.9 %)
-      {"bin-45", "random", 0.203, 0.031},  // 56 / 218 = 25.7 % (20.3-31.9 %)
-      {"cosmetics", "dbp", 0.276, 0.039},  // 94 / 287 = 32.8 % (27.6-38.4 %)
-      {"cosmetics", "pca", 0.261, 0.030},  // 70 / 219 = 32.0 % (26.1-38.4 %)
-      {"cosmetics", "random", 0.274, 0.036},  // 86 / 262 = 32.8 % (27.4-38.7 %)
-      // The world's ceiling (oracle.h), with failure memory: a change of the world that drops
-      // the oracle below its floor fails here.
-      {"table-20", "oracle", 0.821, 0.920, true},   // 736 / 869 = 84.7 % (82.1-86.9 %)
-      {"bin-45", "oracle", 0.507, 0.238, true},     // 427 / 788 = 54.2 % (50.7-57.6 %)
-      {"cosmetics", "oracle", 0.682, 0.266, true},  // 639 / 897 = 71.2 % (68.2-74.1 %)
+      // scenario, method, full sweep: GSR 95 % interval's lower end, DR, its per-round SD,
+      // attempts per round
+      {"table-20", "dbp", 0.855, 0.765, 0.190, 17.4},  // 612 / 694 = 88.2 % (85.6-90.4 %)
+      {"table-20", "dbp+", 0.937, 0.897, 0.027, 18.8},  // 718 / 752 = 95.5 % (93.7-96.7 %)
+      {"table-20", "pca", 0.932, 0.934, 0.174, 19.6},  // 747 / 786 = 95.0 % (93.3-96.3 %)
+      {"table-20", "random", 0.602, 0.461, 0.262, 14.3},  // 369 / 574 = 64.3 % (60.3-68.1 %)
+      {"table-20", "oracle", 0.958, 0.999, 0.008, 20.6},  // 799 / 822 = 97.2 % (95.8-98.1 %)
+      {"bin-45", "dbp", 0.356, 0.060, 0.058, 6.5},  // 107 / 258 = 41.5 % (35.6-47.6 %)
+      {"bin-45", "dbp+", 0.713, 0.268, 0.172, 16.0},  // 480 / 641 = 74.9 % (71.4-78.1 %)
+      {"bin-45", "pca", 0.395, 0.085, 0.073, 8.6},  // 153 / 342 = 44.7 % (39.6-50.0 %)
+      {"bin-45", "random", 0.158, 0.018, 0.022, 3.7},  // 32 / 147 = 21.8 % (15.9-29.1 %)
+      {"bin-45", "oracle", 0.816, 0.582, 0.153, 31.1},  // 1042 / 1244 = 83.8 % (81.6-85.7 %)
+      {"cosmetics", "dbp", 0.285, 0.045, 0.040, 8.1},  // 108 / 323 = 33.4 % (28.5-38.7 %)
+      {"cosmetics", "dbp+", 0.662, 0.144, 0.066, 12.3},  // 346 / 491 = 70.5 % (66.3-74.3 %)
+      {"cosmetics", "pca", 0.326, 0.055, 0.040, 8.8},  // 132 / 352 = 37.5 % (32.6-42.7 %)
+      {"cosmetics", "random", 0.313, 0.046, 0.041, 7.5},  // 109 / 298 = 36.6 % (31.3-42.2 %)
+      {"cosmetics", "oracle", 0.798, 0.351, 0.097, 25.6},  // 842 / 1023 = 82.3 % (79.8-84.5 %)
   };
   return cases;
 }
@@ -103,25 +122,47 @@ struct Rates {
   double gsr = 0.0;
   double dr = 0.0;
   int64_t attempts = 0;
+  uint64_t seeds = 0;
 };
 
+// Runs `seeds` seeds from kFirstSeed on, then one more at a time until the case has at least
+// kMinAttempts attempts (at most kMaxSeeds seeds): the margin assumes about 40 attempts, and a
+// few short rounds would otherwise leave a case with half of them.
+constexpr int64_t kMinAttempts = 40;
+constexpr uint64_t kMaxSeeds = 16;
+
 Rates Measure(const std::string& scenario, const std::string& method, bool image_centre,
-              bool failure_memory = false) {
-  SweepOptions o;
-  o.scenario = scenario;
-  o.methods = {method};
-  o.failure_memory = failure_memory;
-  o.seeds = {kFirstSeed, kFirstSeed + SeedCount(scenario, method) - 1};
-  SweepPlan plan = PrepareSweep(o);
-  if (image_centre) {
-    for (SweepPlan::Cell& cell : plan.cells) cell.round.plan_function = ImageCentre;
+              uint64_t seeds) {
+  std::vector<AttemptRecord> attempts;
+  std::vector<RoundRecord> rounds;
+  uint64_t next = kFirstSeed;
+  const auto run = [&](uint64_t count) {
+    SweepOptions o;
+    o.scenario = scenario;
+    o.methods = {method};
+    o.failure_memory = true;
+    o.seeds = {next, next + count - 1};
+    next += count;
+    SweepPlan plan = PrepareSweep(o);
+    if (image_centre) {
+      for (SweepPlan::Cell& cell : plan.cells) cell.round.plan_function = ImageCentre;
+    }
+    SweepResult result = RunSweep(plan);
+    attempts.insert(attempts.end(), result.attempts.begin(), result.attempts.end());
+    rounds.insert(rounds.end(), result.rounds.begin(), result.rounds.end());
+  };
+  run(seeds);
+  // The image-centre planner runs on the same seeds as DBP's case and no more: it is meant to
+  // fail, not to be measured precisely.
+  while (!image_centre && static_cast<int64_t>(attempts.size()) < kMinAttempts &&
+         next - kFirstSeed < kMaxSeeds) {
+    run(1);
   }
-  const SweepResult result = RunSweep(plan);
-  const SweepSummary summary = Summarize(result.attempts, result.rounds);
+  const SweepSummary summary = Summarize(attempts, rounds);
   EXPECT_EQ(summary.cells.size(), 1u);
   if (summary.cells.empty()) return {};
   const CellSummary& c = summary.cells.front();
-  return {c.gsr, c.dr, c.attempts};
+  return {c.gsr, c.dr, c.attempts, next - kFirstSeed};
 }
 
 class SuccessThreshold : public ::testing::TestWithParam<Case> {};
@@ -129,11 +170,11 @@ class SuccessThreshold : public ::testing::TestWithParam<Case> {};
 TEST_P(SuccessThreshold, MeetsTheGsrAndDrOfTheFullSweep) {
   const Case& c = GetParam();
   ASSERT_GT(c.full_gsr_low, 0.0) << "no full-sweep numbers for " << c.scenario << "/" << c.method;
-  const Rates r = Measure(c.scenario, c.method, false, c.failure_memory);
+  const Rates r = Measure(c.scenario, c.method, false, c.Seeds());
   ASSERT_GT(r.attempts, 0);
   std::cout << c.scenario << "/" << c.method << ": GSR " << r.gsr << " (threshold " << c.MinGsr()
             << "), DR " << r.dr << " (threshold " << c.MinDr() << ") over " << r.attempts
-            << " attempts\n";
+            << " attempts, " << r.seeds << " seeds\n";
   EXPECT_GE(r.gsr, c.MinGsr()) << r.attempts << " attempts";
   EXPECT_GE(r.dr, c.MinDr()) << r.attempts << " attempts";
 }
@@ -147,13 +188,15 @@ class ImageCentrePlanner : public ::testing::TestWithParam<std::string> {};
 TEST_P(ImageCentrePlanner, FailsTheThresholds) {
   const std::string& scenario = GetParam();
   double min_gsr = 0.0, min_dr = 0.0;
+  uint64_t seeds = 0;
   for (const Case& c : Cases()) {
     if (c.scenario != scenario || c.method != "dbp") continue;
     min_gsr = c.MinGsr();
     min_dr = c.MinDr();
+    seeds = c.Seeds();
   }
   ASSERT_GT(min_gsr, 0.0);
-  const Rates r = Measure(scenario, "dbp", true);
+  const Rates r = Measure(scenario, "dbp", true, seeds);
   ASSERT_GT(r.attempts, 0);
   EXPECT_TRUE(r.gsr < min_gsr || r.dr < min_dr)
       << "GSR " << r.gsr << " (DBP's threshold " << min_gsr << "), DR " << r.dr
