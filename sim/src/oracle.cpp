@@ -390,7 +390,8 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
         continue;
       }
       // The pads meet the object only between the reached finger tips and the object's top: a
-      // round object gripped above its widest part has normals tilted down and is squeezed out.
+      // round object gripped above its widest part meets them on a surface that faces up, and is
+      // squeezed down and out.
       OracleCandidate at = c;
       at.normal_angle_rad = NormalAngleAt(posed, c, reach);
       at.antipodal = c.antipodal && at.normal_angle_rad <= cone;
