@@ -238,7 +238,13 @@ double HullArea(std::vector<Eigen::Vector2d> pts) {
 // The axis-aligned orientations (upright, on either side, upside down) in which the object rests
 // on a flat face (at least 1 cm^2 within 0.5 mm of its lowest point) with its centre of mass
 // above that face: a lying can or a ball would roll away. Never empty (upright if none is).
-std::vector<Eigen::Matrix3d> StableRests(const ObjectShape& shape) {
+// A resting orientation and the height of the centre of mass above the support in it.
+struct Rest {
+  Eigen::Matrix3d R;
+  double com_height;
+};
+
+std::vector<Rest> StableRests(const ObjectShape& shape) {
   std::vector<Eigen::Matrix3d> candidates = {
       Eigen::Matrix3d::Identity(),
       Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),
@@ -246,7 +252,7 @@ std::vector<Eigen::Matrix3d> StableRests(const ObjectShape& shape) {
       Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitY()).toRotationMatrix(),
       Eigen::AngleAxisd(-kPi / 2, Eigen::Vector3d::UnitY()).toRotationMatrix(),
       Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix()};
-  std::vector<Eigen::Matrix3d> stable;
+  std::vector<Rest> stable;
   for (const Eigen::Matrix3d& R : candidates) {
     double low = 1e9;
     for (const auto& v : shape.vertices_O) low = std::min(low, (R * v).z());
@@ -255,7 +261,9 @@ std::vector<Eigen::Matrix3d> StableRests(const ObjectShape& shape) {
       const Eigen::Vector3d p = R * v;
       if (p.z() < low + 5e-4) support.push_back(p.head<2>());
     }
-    const Eigen::Vector2d com = (R * shape.X_OB.translation()).head<2>();
+    const Eigen::Vector3d com3 = R * shape.X_OB.translation();
+    const Eigen::Vector2d com = com3.head<2>();
+    const Rest rest{R, com3.z() - low};
     if (HullArea(support) < 1e-4) {
       // A line of support at least 1 cm long (a can or a marker on its side) holds when the
       // centre of mass is over it, 2 mm inside its ends and within 1 mm of it.
@@ -273,7 +281,7 @@ std::vector<Eigen::Matrix3d> StableRests(const ObjectShape& shape) {
       const Eigen::Vector2d u = (b - a) / length;
       const double along = u.dot(com - a);
       const double across = std::abs(u.x() * (com - a).y() - u.y() * (com - a).x());
-      if (along > 0.002 && along < length - 0.002 && across < 0.001) stable.push_back(R);
+      if (along > 0.002 && along < length - 0.002 && across < 0.001) stable.push_back(rest);
       continue;
     }
     // The centre of mass over the support's bounding box, 2 mm inside it.
@@ -281,10 +289,14 @@ std::vector<Eigen::Matrix3d> StableRests(const ObjectShape& shape) {
     for (const auto& p : support) sb.extend(p);
     if ((com.array() > sb.min().array() + 0.002).all() &&
         (com.array() < sb.max().array() - 0.002).all()) {
-      stable.push_back(R);
+      stable.push_back(rest);
     }
   }
-  if (stable.empty()) stable.push_back(Eigen::Matrix3d::Identity());
+  if (stable.empty()) {
+    double low = 1e9;
+    for (const auto& v : shape.vertices_O) low = std::min(low, v.z());
+    stable.push_back({Eigen::Matrix3d::Identity(), shape.X_OB.translation().z() - low});
+  }
   return stable;
 }
 }  // namespace
@@ -680,20 +692,13 @@ PopulateReport World::Populate(uint64_t seed) {
     std::vector<Item> items;
     for (int id : pending) {
       const ObjectShape& shape = *m.shapes[id - 1];
-      const std::vector<Eigen::Matrix3d> stable = StableRests(shape);
-      // The centre of mass's height above the floor in each rest; the low ones are kept.
-      std::vector<double> heights;
-      for (const Eigen::Matrix3d& R : stable) {
-        double low = 1e9;
-        for (const auto& v : shape.vertices_O) low = std::min(low, (R * v).z());
-        heights.push_back((R * shape.X_OB.translation()).z() - low);
-      }
-      const double lowest = *std::min_element(heights.begin(), heights.end());
+      const std::vector<Rest> stable = StableRests(shape);
+      double lowest = stable.front().com_height;
+      for (const Rest& r : stable) lowest = std::min(lowest, r.com_height);
+      // Only the low rests: the object lies as a hand puts it down in one layer.
       std::vector<Eigen::Matrix3d> rests;
-      for (std::size_t i = 0; i < stable.size(); ++i) {
-        if (heights[i] <= lowest * (1.0 + drop.rest_height_tolerance) + 1e-9) {
-          rests.push_back(stable[i]);
-        }
+      for (const Rest& r : stable) {
+        if (r.com_height <= lowest * (1.0 + drop.rest_height_tolerance) + 1e-9) rests.push_back(r.R);
       }
       Item item{id, rests[std::min(rests.size() - 1,
                                    static_cast<size_t>(Uniform(rng) * rests.size()))],
