@@ -86,8 +86,8 @@ DescentContactPolicy ParseDescentContactPolicy(const std::string& text,
 struct TrialOptions {
   /// Physics step [s], in [1e-4, 0.02]. Default 1/480 s, half the World's settling step: at
   /// 1/240 s the 60 N squeeze drove each pad 1.5 mm into a 26 mm wood block and squeezed a 13 g
-  /// cup and a 6 g sponge out of the grip; at 1/480 s (and 1/1000 s) the pads stop within
-  /// 0.1 mm of the surface and both are held (docs/sim.md, "Trial time step").
+  /// cup and a 6 g sponge out of the grip; at 1/480 s (and 1/1000 s) all three are held, the pads
+  /// within 0.6 mm of the surface (docs/sim.md, "Trial time step").
   double time_step_s = 1.0 / 480.0;
   /// Descent step [m], in (0, 0.002]. Default 0.002 m: a contact is caught within 2 mm.
   double descent_step_m = 0.002;
