@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -367,13 +368,37 @@ TriangleMesh ConvexHull(const std::vector<Eigen::Vector3d>& points, double shrin
   }
   // The computer works on a quantised grid (vertices come back a few micrometres off); without a
   // shrink every hull vertex is an input point, so snap back to the exact input.
+  // The nearest input point (the first in input order on ties), searched outwards from the
+  // vertex's x in the points sorted by x: a scan of millions of points stays fast.
   if (shrink_m == 0.0) {
+    std::vector<size_t> by_x(points.size());
+    for (size_t i = 0; i < by_x.size(); ++i) by_x[i] = i;
+    std::stable_sort(by_x.begin(), by_x.end(),
+                     [&](size_t a, size_t b) { return points[a].x() < points[b].x(); });
     for (auto& v : m.vertices_m) {
-      const Eigen::Vector3d* best = &points[0];
-      for (const auto& p : points) {
-        if ((p - v).squaredNorm() < (*best - v).squaredNorm()) best = &p;
+      const auto mid = std::lower_bound(by_x.begin(), by_x.end(), v.x(),
+                                        [&](size_t i, double x) { return points[i].x() < x; });
+      size_t best = points.size();
+      double best_d = std::numeric_limits<double>::infinity();
+      auto consider = [&](size_t i) {
+        const double d = (points[i] - v).squaredNorm();
+        if (d < best_d || (d == best_d && i < best)) {
+          best_d = d;
+          best = i;
+        }
+      };
+      for (auto it = mid; it != by_x.end(); ++it) {
+        const double dx = points[*it].x() - v.x();
+        if (dx * dx > best_d) break;
+        consider(*it);
       }
-      v = *best;
+      for (auto it = mid; it != by_x.begin();) {
+        --it;
+        const double dx = points[*it].x() - v.x();
+        if (dx * dx > best_d) break;
+        consider(*it);
+      }
+      v = points[best];
     }
   }
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();

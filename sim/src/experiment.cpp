@@ -436,6 +436,7 @@ TaskOutput RunCell(const SweepPlan& plan, const SweepPlan::Cell& cell, uint64_t 
   rr.dropped = static_cast<int>(scene.objects.size());
   rr.fell_out_populate = static_cast<int>(populate.settle.removed_ids.size());
   rr.populate_settled = populate.settle.settled;
+  rr.populate_moving_ids = populate.settle.moving_ids;
   rr.placed = round.objects_at_start;
   rr.attempts = static_cast<int>(round.attempts.size());
   rr.successes = round.successes;

@@ -84,6 +84,7 @@ json ToJson(const RoundRecord& r) {
           {"dropped", r.dropped},
           {"fell_out_populate", r.fell_out_populate},
           {"populate_settled", r.populate_settled},
+          {"populate_moving_ids", r.populate_moving_ids},
           {"placed", r.placed},
           {"attempts", r.attempts},
           {"successes", r.successes},
@@ -168,6 +169,10 @@ RoundRecord RoundRecordFromJson(const json& j, const std::string& source) {
   r.dropped = GetInt32(j, "dropped", source);
   r.fell_out_populate = GetInt32(j, "fell_out_populate", source);
   r.populate_settled = GetBool(j, "populate_settled", source);
+  // Records written before the field existed have none.
+  if (j.contains("populate_moving_ids")) {
+    r.populate_moving_ids = GetIntList(j, "populate_moving_ids", source);
+  }
   r.placed = GetInt32(j, "placed", source);
   r.attempts = GetInt32(j, "attempts", source);
   r.successes = GetInt32(j, "successes", source);

@@ -180,15 +180,19 @@ void ReadObjects(const Reader& r, const YAML::Node& n, const std::string& base_d
   for (size_t i = 0; i < n.size(); ++i) {
     const std::string path = "objects[" + std::to_string(i) + "]";
     const YAML::Node e = n[i];
-    r.Map(e, path, {"type", "obj", "cosmetic", "name", "mass_kg", "friction", "count"});
+    r.Map(e, path,
+          {"type", "obj", "cosmetic", "name", "mass_kg", "friction", "hull_tolerance_m",
+           "max_hull_vertices", "count"});
     ObjectEntry entry;
     const int kinds = (e["type"] ? 1 : 0) + (e["obj"] ? 1 : 0) + (e["cosmetic"] ? 1 : 0);
     if (kinds != 1) r.Fail(path, "must have exactly one of: type, obj, cosmetic");
     if (e["type"]) {
       entry.type = r.String(e["type"], path + ".type");
       r.Validated([&] { FindCatalogueType(entry.type, path + ".type"); });
-      if (e["name"] || e["mass_kg"] || e["friction"]) {
-        r.Fail(path, "name, mass_kg and friction apply to obj entries only");
+      if (e["name"] || e["mass_kg"] || e["friction"] || e["hull_tolerance_m"] ||
+          e["max_hull_vertices"]) {
+        r.Fail(path, "name, mass_kg, friction, hull_tolerance_m and max_hull_vertices apply to obj "
+                     "entries only");
       }
     }
     if (e["obj"]) {
@@ -201,11 +205,27 @@ void ReadObjects(const Reader& r, const YAML::Node& n, const std::string& base_d
         r.Fail(path + ".friction", "= " + Reader::Show(e["friction"]) + " is outside [0, 10]");
       }
       if (e["name"]) entry.name = r.String(e["name"], path + ".name");
+      if (e["hull_tolerance_m"]) {
+        entry.hull_tolerance_m = r.Double(e["hull_tolerance_m"], path + ".hull_tolerance_m");
+        if (!(entry.hull_tolerance_m >= 0 && entry.hull_tolerance_m <= 0.01)) {
+          r.Fail(path + ".hull_tolerance_m",
+                 "= " + Reader::Show(e["hull_tolerance_m"]) + " is outside [0, 0.01]");
+        }
+      }
+      if (e["max_hull_vertices"]) {
+        entry.max_hull_vertices = r.Int(e["max_hull_vertices"], path + ".max_hull_vertices");
+        if (entry.max_hull_vertices < 8 || entry.max_hull_vertices > 1000000) {
+          r.Fail(path + ".max_hull_vertices",
+                 "= " + std::to_string(entry.max_hull_vertices) + " is outside [8, 1000000]");
+        }
+      }
     }
     if (e["cosmetic"]) {
       entry.cosmetic = ReadCosmetic(r, e["cosmetic"], path + ".cosmetic");
-      if (e["name"] || e["mass_kg"] || e["friction"]) {
-        r.Fail(path, "name, mass_kg and friction go inside cosmetic (mass_kg, friction)");
+      if (e["name"] || e["mass_kg"] || e["friction"] || e["hull_tolerance_m"] ||
+          e["max_hull_vertices"]) {
+        r.Fail(path, "name, mass_kg and friction go inside cosmetic (mass_kg, friction); "
+                     "hull_tolerance_m and max_hull_vertices apply to obj entries only");
       }
     }
     if (e["count"]) {
@@ -433,6 +453,8 @@ Scene BuildScene(const Scenario& scenario, uint64_t seed) {
           o.name = entry.name;
           o.mass_kg = entry.mass_kg;
           o.friction = entry.friction;
+          o.hull_tolerance_m = entry.hull_tolerance_m;
+          o.max_hull_vertices = entry.max_hull_vertices;
           type = LoadObjObjectType(entry.obj_path, o);
         } else if (entry.cosmetic) {
           type = CosmeticContainer(*entry.cosmetic);

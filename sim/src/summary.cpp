@@ -86,6 +86,7 @@ SweepSummary Summarize(const std::vector<AttemptRecord>& attempts,
     c.fell_out += r.fell_out;
     c.left += r.left;
     ++c.stops[r.stop];
+    if (!r.populate_settled) c.unsettled.emplace_back(r.seed, r.populate_moving_ids);
     acc.populate_ms.push_back(r.populate_ms);
     counted[key] = {0, 0};
   }
@@ -155,6 +156,14 @@ SweepSummary Summarize(const std::vector<AttemptRecord>& attempts,
   return summary;
 }
 
+namespace {
+json Unsettled(const CellSummary& c) {
+  json out = json::array();
+  for (const auto& [seed, ids] : c.unsettled) out.push_back({{"seed", seed}, {"moving_ids", ids}});
+  return out;
+}
+}  // namespace
+
 json SummaryToJson(const SweepSummary& summary) {
   json cells = json::array();
   json timing = json::object();
@@ -173,7 +182,8 @@ json SummaryToJson(const SweepSummary& summary) {
                      {"left", c.left},
                      {"dr", Number(c.dr)},
                      {"outcomes", c.outcomes},
-                     {"stops", c.stops}});
+                     {"stops", c.stops},
+                     {"unsettled", Unsettled(c)}});
     timing[c.scenario + "/" + c.method + "/" + c.variant] = {
         {"plan_ms_mean", Number(c.plan_ms_mean)},
         {"plan_ms_p95", Number(c.plan_ms_p95)},
@@ -254,6 +264,19 @@ std::string SummaryToMarkdown(const SweepSummary& summary) {
   table("Round ends (rounds per stop reason)",
         OrderedKeys(stop_names, {"empty", "no_grasp", "consecutive_failures", "max_attempts"}),
         [](const CellSummary& c) -> const std::map<std::string, int64_t>& { return c.stops; });
+  bool unsettled = false;
+  for (const CellSummary& c : summary.cells) {
+    for (const auto& [seed, ids] : c.unsettled) {
+      if (!unsettled) s << "Scenes that did not settle within `settle.timeout_s` before the round:\n\n";
+      unsettled = true;
+      s << "- " << Cell(c.scenario) << " / " << Cell(c.method) << " / " << Cell(c.variant)
+        << ", seed " << seed << ": ";
+      if (ids.empty()) s << "quiet at the end, for fewer than settle.quiet_steps steps";
+      for (std::size_t i = 0; i < ids.size(); ++i) s << (i ? ", " : "objects still moving: ") << ids[i];
+      s << "\n";
+    }
+  }
+  if (unsettled) s << "\n";
 
   s << kTimingHeading << "\n\n"
     << "Wall-clock times in milliseconds (they vary between runs and machines). Plan: the "

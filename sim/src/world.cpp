@@ -423,6 +423,20 @@ void Scene::Validate() const {
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("scene.objects[" + std::to_string(i) + "]: " + e.what());
     }
+    // Bullet keeps a box's or cylinder's outer size by shrinking its core by the margin: a part
+    // thinner than two margins has no core, and its contacts come out wrong.
+    for (size_t k = 0; k < objects[i].parts.size(); ++k) {
+      const ShapePart& part = objects[i].parts[k];
+      if (part.kind != PartKind::kBox && part.kind != PartKind::kCylinder) continue;
+      const double thinnest = part.size_m.minCoeff();
+      if (thinnest < 2.0 * physics.margin_m) {
+        throw std::invalid_argument(
+            "scene.objects[" + std::to_string(i) + "] '" + objects[i].name + "': parts[" +
+            std::to_string(k) + "] is " + Num(thinnest * 1000.0) +
+            " mm thin, under twice physics.margin_m (" + Num(physics.margin_m * 1000.0) +
+            " mm): the collision margin would swallow it");
+      }
+    }
   }
   camera.Validate();
   physics.Validate();
@@ -782,6 +796,15 @@ SettleReport World::Settle(const SettleOptions& options) {
     r.settled = quiet >= options.quiet_steps;
   }
   m.SetDamping(0.0, 0.0);
+  if (!r.settled) {
+    for (int id : PresentIds()) {
+      const btRigidBody& b = *m.bodies[id - 1];
+      if (!(b.getLinearVelocity().length() < options.max_linear_speed_mps &&
+            b.getAngularVelocity().length() < options.max_angular_speed_radps)) {
+        r.moving_ids.push_back(id);
+      }
+    }
+  }
   r.sim_time_s = r.steps * m.scene.physics.time_step_s;
   r.max_linear_speed_mps = v;
   r.max_angular_speed_radps = w;

@@ -54,6 +54,12 @@ BENCHMARK_CAPTURE(BM_Populate, table_20, "table-20")
     ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+// The multi-hull mesh benchmark (physics_benchmark has its trials).
+BENCHMARK_CAPTURE(BM_Populate, mesh_bin, DBP_SOURCE_DIR "/fixtures/scenarios/mesh-bin.yaml")
+    ->Arg(1)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // One settled scene per scenario, shared by the render benchmarks.
 World& Settled(const char* name) {

@@ -2,9 +2,9 @@
 // wall; a single-object trial was measured at about 23 ms.
 //
 //   BM_SingleObjectTrial  a 60 x 40 x 100 mm box alone on the floor, grasped across its middle
-//   BM_BinTrial           bin-45 (seed 1) settled, the first of the PCA planner's ranked grasps
-//                         that succeeds (the best one if none does); every iteration restores
-//                         the settled state first (not timed)
+//   BM_BinTrial           bin-45 (seed 1) settled, the first of the PCA planner's first three
+//                         ranked grasps that succeeds (the best one if none does); every
+//                         iteration restores the settled state first (not timed)
 //   BM_BinTrialNoFreeze   the same with every object in the physics (freeze_distant_objects off)
 //
 // Counters: steps = physics steps of the trial, success = 1 if it succeeded, frozen = objects held
@@ -13,16 +13,10 @@
 
 #include <memory>
 
-#include "dbp/sim/round.h"
-#include "dbp/sim/scenario.h"
+#include "settled_scene.h"
 
 namespace dbp::sim {
 namespace {
-
-const GripperModel& Model() {
-  static const GripperModel m = LoadGripperUrdf(DefaultGripperUrdfPath());
-  return m;
-}
 
 void BM_SingleObjectTrial(benchmark::State& state) {
   WorldGrasp grasp;
@@ -48,50 +42,8 @@ void BM_SingleObjectTrial(benchmark::State& state) {
 }
 BENCHMARK(BM_SingleObjectTrial)->Unit(benchmark::kMillisecond);
 
-// The settled bin and the grasp to try, built once per process.
-struct BinSetup {
-  std::unique_ptr<World> world;
-  WorldSnapshot settled;
-  WorldGrasp grasp;
-  TrialOptions options;
-};
-
-const BinSetup& Bin() {
-  static const BinSetup setup = [] {
-    BinSetup s;
-    const Scenario scenario = LoadScenario("bin-45");
-    s.world = std::make_unique<World>(BuildScene(scenario, 1));
-    s.world->Populate(1);
-    s.settled = s.world->Snapshot();
-    const Frame frame = s.world->Render();
-    PlanInput input;
-    input.depth_m = frame.depth_m;
-    input.intrinsics = frame.intrinsics;
-    input.workspace.mask = frame.mask;
-    PlannerOptions planner;
-    planner.method = Method::kPca;
-    planner.grasps_per_cluster = 3;
-    const PlanResult plan = Plan(input, planner);
-    if (plan.grasps.empty()) throw std::runtime_error("bin-45: no grasp: " + plan.message);
-    const Eigen::AlignedBox3d interior = s.world->ContainerInterior();
-    s.options.reach_xy_m = Eigen::AlignedBox2d(interior.min().head<2>(), interior.max().head<2>());
-    s.grasp = ToWorldGrasp(plan.grasps.front(), frame.X_WC);
-    for (const Grasp& g : plan.grasps) {
-      const WorldGrasp w = ToWorldGrasp(g, frame.X_WC);
-      s.world->Restore(s.settled);
-      if (RunTrial(s.world->dynamics_world(), Model(), w, s.options).outcome ==
-          TrialOutcome::kSuccess) {
-        s.grasp = w;
-        break;
-      }
-    }
-    return s;
-  }();
-  return setup;
-}
-
 void BM_BinTrial(benchmark::State& state, bool freeze) {
-  const BinSetup& bin = Bin();
+  const SettledScene& bin = Settled("bin-45");
   TrialOptions options = bin.options;
   options.freeze_distant_objects = freeze;
   TrialResult r;

@@ -1,6 +1,8 @@
 // Bring-your-own objects: the OBJ reader and meshes as convex-hull compounds in the world.
 #include "dbp/sim/mesh.h"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -113,6 +115,86 @@ TEST(MeshTest, MeshesBecomeConvexHullParts) {
   EXPECT_THROWS_NAMING(MeshToObjectType(flat, o), "part 'sheet'");
   const Mesh few = ParseObj("o tri\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "t.obj");
   EXPECT_THROWS_NAMING(MeshToObjectType(few, o), "3 distinct vertices");
+}
+
+// Points on an ellipsoid (semi-axes a, b, c [m]), rings x sides of them.
+std::vector<Eigen::Vector3d> EllipsoidPoints(double a, double b, double c, int rings, int sides) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int k = 0; k <= rings; ++k) {
+    const double polar = M_PI * k / rings;
+    for (int i = 0; i < (k == 0 || k == rings ? 1 : sides); ++i) {
+      const double t = 2 * M_PI * i / sides;
+      pts.emplace_back(a * std::sin(polar) * std::cos(t), b * std::sin(polar) * std::sin(t),
+                       c * std::cos(polar));
+    }
+  }
+  return pts;
+}
+
+// The largest distance of any of `points` outside the face planes of the hull of `kept`.
+double DistanceOutside(const std::vector<Eigen::Vector3d>& points,
+                       const std::vector<Eigen::Vector3d>& kept) {
+  const TriangleMesh hull = ConvexHull(kept);
+  double worst = 0.0;
+  for (const Eigen::Vector3d& p : points) {
+    for (const Eigen::Vector3i& t : hull.triangles) {
+      const Eigen::Vector3d& a = hull.vertices_m[t[0]];
+      const Eigen::Vector3d n =
+          (hull.vertices_m[t[1]] - a).cross(hull.vertices_m[t[2]] - a).normalized();
+      worst = std::max(worst, n.dot(p - a));
+    }
+  }
+  return worst;
+}
+
+TEST(MeshTest, SimplifiedHullsKeepInputVerticesWithinTheTolerance) {
+  const auto pts = EllipsoidPoints(0.07, 0.03, 0.035, 24, 32);  // 738 points, all on the hull
+  for (double tol : {0.0005, 0.001, 0.002}) {
+    const SimplifiedHull h = SimplifyHull(pts, 1000, tol);
+    EXPECT_EQ(h.hull_vertices, static_cast<int>(pts.size()));
+    EXPECT_LT(h.points_m.size(), pts.size() / 2) << tol;
+    EXPECT_LE(h.max_error_m, tol);
+    EXPECT_NEAR(h.max_error_m, DistanceOutside(pts, h.points_m), 1e-12);
+    for (const Eigen::Vector3d& k : h.points_m) {  // vertices of the input, nothing new
+      EXPECT_NE(std::find(pts.begin(), pts.end(), k), pts.end());
+    }
+  }
+  // A finer tolerance keeps more.
+  EXPECT_GT(SimplifyHull(pts, 1000, 0.0005).points_m.size(),
+            SimplifyHull(pts, 1000, 0.002).points_m.size());
+  // The cap wins over the tolerance, and the error says what it cost.
+  const SimplifiedHull capped = SimplifyHull(pts, 8, 0.0001);
+  EXPECT_EQ(capped.points_m.size(), 8u);
+  EXPECT_GT(capped.max_error_m, 0.005);
+  EXPECT_NEAR(capped.max_error_m, DistanceOutside(pts, capped.points_m), 1e-12);
+  // Tolerance 0 and room for every vertex: the hull itself.
+  EXPECT_EQ(SimplifyHull(pts, 1000, 0.0).points_m.size(), pts.size());
+  EXPECT_EQ(SimplifyHull(pts, 1000, 0.0).max_error_m, 0.0);
+  EXPECT_THROWS_NAMING(SimplifyHull(pts, 3), "max_vertices = 3");
+  EXPECT_THROWS_NAMING(SimplifyHull(pts, 8, -1.0), "tolerance_m = -1");
+  EXPECT_THROWS_NAMING(SimplifyHull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}, 8, 0.001),
+                       "convex hull");
+}
+
+TEST(MeshTest, APartOfManyVerticesLoadsSimplifiedAndSaysSo) {
+  // 250,000 vertices on a 60 mm ball, the size of a fine scan.
+  const auto pts = EllipsoidPoints(0.03, 0.03, 0.03, 500, 500);
+  Mesh mesh;
+  mesh.parts.push_back({"scan", pts, 1});
+  MeshObjectOptions o;
+  o.name = "scan";
+  o.mass_kg = 0.05;
+  const ObjectType type = MeshToObjectType(mesh, o);
+  ASSERT_EQ(type.parts.size(), 1u);
+  EXPECT_LE(type.parts[0].points_m.size(), 256u);
+  EXPECT_NE(type.description.find("1 hull(s) simplified from "), std::string::npos)
+      << type.description;
+  EXPECT_NEAR(type.parts[0].Volume(), 4.0 / 3.0 * M_PI * 0.03 * 0.03 * 0.03, 0.1 * 1.13e-4);
+  o.max_hull_vertices = 4;
+  EXPECT_THROWS_NAMING(MeshToObjectType(mesh, o), "max_hull_vertices = 4");
+  o.max_hull_vertices = 256;
+  o.hull_tolerance_m = 0.02;
+  EXPECT_THROWS_NAMING(MeshToObjectType(mesh, o), "hull_tolerance_m = 0.02");
 }
 
 TEST(MeshTest, DegenerateHullPartsAreRejectedByName) {

@@ -150,6 +150,15 @@ TEST(ScenarioTest, BadFilesNameTheKeyAndTheValue) {
                        "exactly one of");
   EXPECT_THROWS_NAMING(ParseScenario("objects: [{type: apple, count: 0}]\n", "s.yaml", "."),
                        "objects[0].count = 0");
+  EXPECT_THROWS_NAMING(
+      ParseScenario("objects: [{obj: a.obj, mass_kg: 0.1, hull_tolerance_m: 0.5}]\n", "s.yaml", "."),
+      "objects[0].hull_tolerance_m = '0.5' is outside [0, 0.01]");
+  EXPECT_THROWS_NAMING(
+      ParseScenario("objects: [{obj: a.obj, mass_kg: 0.1, max_hull_vertices: 2}]\n", "s.yaml", "."),
+      "objects[0].max_hull_vertices = 2 is outside [8, 1000000]");
+  EXPECT_THROWS_NAMING(
+      ParseScenario("objects: [{type: apple, max_hull_vertices: 64}]\n", "s.yaml", "."),
+      "apply to obj entries only");
   EXPECT_THROWS_NAMING(ParseScenario(ok + "camera: {height_m: 0.8, eye_m: [0, 0, 1]}\n", "s.yaml",
                                      "."),
                        "either height_m");
@@ -231,6 +240,27 @@ TEST(ScenarioTest, FileMayNameCatalogueTypesAndObjMeshes) {
   // A missing mesh is reported with the entry.
   std::ofstream(dir / "broken.yaml") << "objects: [{obj: nothere.obj, mass_kg: 0.1}]\n";
   EXPECT_THROWS_NAMING(BuildScene(LoadScenario((dir / "broken.yaml").string()), 1), "objects[0]");
+}
+
+// The physics benchmark of multi-hull meshes (docs/performance.md): 26 objects of 1 to 34 convex
+// parts, the parts' hulls cut to what a millimetre needs.
+TEST(ScenarioTest, TheMeshBenchmarkLoadsItsMultiHullMeshes) {
+  const Scenario s = LoadScenario((test::FixturesDir() / "scenarios" / "mesh-bin.yaml").string());
+  EXPECT_EQ(s.name, "mesh-bin");
+  const Scene scene = BuildScene(s, 1);
+  ASSERT_EQ(scene.objects.size(), 26u);
+  std::map<std::string, size_t> parts;
+  int simplified = 0;
+  for (const ObjectType& o : scene.objects) {
+    parts[o.name] = o.parts.size();
+    if (o.description.find("simplified") != std::string::npos) ++simplified;
+    for (const ShapePart& p : o.parts) EXPECT_LE(p.points_m.size(), 256u) << o.name;
+  }
+  EXPECT_EQ(parts.size(), 9u);
+  EXPECT_EQ(parts["strawberry"], 1u);
+  EXPECT_EQ(parts["chain"], 34u);
+  EXPECT_EQ(parts["mug"], 22u);
+  EXPECT_GT(simplified, 0);
 }
 
 // Populate and render a seeded scene.

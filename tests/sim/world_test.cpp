@@ -75,6 +75,34 @@ TEST(WorldOptionsTest, BadValuesNameTheField) {
   EXPECT_THROWS_NAMING(World{scene}, "mass_kg");
 }
 
+TEST(WorldTest, PartsThinnerThanTwoMarginsAreRefusedByName) {
+  Scene scene;
+  scene.objects.push_back(FindCatalogueType("sponge"));  // 14 mm thick: fine at 1 mm
+  EXPECT_NO_THROW(scene.Validate());
+  scene.objects.back().parts[0].size_m.z() = 0.0015;
+  EXPECT_THROWS_NAMING(scene.Validate(), "scene.objects[0] 'sponge': parts[0] is 1.5 mm thin");
+  EXPECT_THROWS_NAMING(World{scene}, "under twice physics.margin_m (1 mm)");
+  scene.physics.margin_m = 0.0005;  // a finer margin holds it
+  EXPECT_NO_THROW(scene.Validate());
+}
+
+TEST(WorldTest, ASettleThatTimesOutNamesTheObjectsStillMoving) {
+  World world(SmallBin({"tennis_ball", "rubiks_cube"}));
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = Eigen::Vector3d(0.03, 0.0, 0.1);
+  world.PlaceObject(1, X);  // the ball falls from 10 cm
+  X.translation() = Eigen::Vector3d(-0.05, 0.0, 0.0285);
+  world.PlaceObject(2, X);  // the cube rests on the floor
+  SettleOptions quick;
+  quick.timeout_s = 0.05;  // 12 steps: the ball is still falling
+  const SettleReport r = world.Settle(quick);
+  EXPECT_FALSE(r.settled);
+  EXPECT_EQ(r.moving_ids, std::vector<int>{1});
+  const SettleReport done = world.Settle();
+  EXPECT_TRUE(done.settled);
+  EXPECT_TRUE(done.moving_ids.empty());
+}
+
 TEST(WorldTest, ContainerPartsEncloseTheInterior) {
   const ContainerSpec c;
   const auto parts = ContainerParts(c);

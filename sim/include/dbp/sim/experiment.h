@@ -204,6 +204,8 @@ struct RoundRecord {
   int dropped = 0;               ///< objects of the scene (all dropped)
   int fell_out_populate = 0;     ///< left the container while dropping and settling
   bool populate_settled = true;  ///< the scene settled before the round (not timed out)
+  /// When it did not: the objects still moving at the time-out (SettleReport::moving_ids).
+  std::vector<int> populate_moving_ids;
   int placed = 0;                ///< in the container when the round began (DR's denominator)
   int attempts = 0;
   int successes = 0;
@@ -265,6 +267,8 @@ struct CellSummary {
   std::map<std::string, int64_t> outcomes;
   /// Rounds per stop reason.
   std::map<std::string, int64_t> stops;
+  /// Rounds whose scene did not settle before the round: seed and the objects still moving.
+  std::vector<std::pair<uint64_t, std::vector<int>>> unsettled;
   /// Wall-clock statistics [ms] (not deterministic): plan time mean and p95 (nearest rank),
   /// render, trial and settle means per attempt, populate mean per round.
   double plan_ms_mean = 0.0;

@@ -48,9 +48,37 @@ struct MeshObjectOptions {
   double friction = 0.6;
   /// Uniform scale applied to the coordinates (e.g. 0.001 for a file in millimetres), finite > 0.
   double scale = 1.0;
+  /// A part's convex hull keeps only the vertices it needs to stay within this distance [m] of
+  /// the full hull, in [0, 0.01] (0 keeps every vertex, up to max_hull_vertices): SimplifyHull,
+  /// said in the type's description. Bullet's support search visits every vertex of a hull at
+  /// every step of GJK, so a hull's cost in every contact grows with its vertices. Default 0.001 m:
+  /// the collision margin and the camera's 1 mm agreement with Bullet (docs/performance.md has what
+  /// it saves on the mesh-bin benchmark).
+  double hull_tolerance_m = 0.001;
+  /// Most vertices a part's hull keeps, whatever the tolerance, in [8, 1000000]. Default 256: a
+  /// scanned part of millions of vertices still costs a bounded time per contact.
+  int max_hull_vertices = 256;
 };
 
-/// An object type with one convex-hull part per mesh part. Throws std::invalid_argument if a part
+/// A convex hull cut down to some of its vertices.
+struct SimplifiedHull {
+  std::vector<Eigen::Vector3d> points_m;  ///< the vertices kept [m]
+  int hull_vertices = 0;                   ///< vertices of the full hull
+  /// The largest distance by which a dropped vertex lies outside the face planes of the kept
+  /// hull [m] (0 when nothing was dropped): how far the simplified surface is inside the full one.
+  double max_error_m = 0.0;
+};
+
+/// The convex hull of `points` with at most max_vertices (>= 4) of its vertices: the four of a
+/// large tetrahedron first, then, one at a time, the vertex farthest outside the hull of those
+/// kept so far, until max_vertices are kept or no vertex lies more than tolerance_m (>= 0) outside.
+/// Deterministic. Throws std::invalid_argument if the points span no volume, max_vertices < 4 or
+/// the tolerance is negative or not finite.
+SimplifiedHull SimplifyHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
+                            double tolerance_m = 0.0);
+
+/// An object type with one convex-hull part per mesh part (each simplified by SimplifyHull to the
+/// options' tolerance and vertex cap, said in the description). Throws std::invalid_argument if a part
 /// is degenerate (flat or fewer than 4 distinct vertices: named in the message) or the options are
 /// invalid.
 ObjectType MeshToObjectType(const Mesh& mesh, const MeshObjectOptions& options);

@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "dbp/sim/mesh.h"
 #include "dbp/sim/world.h"
 
 namespace dbp::sim {
@@ -45,6 +46,10 @@ struct ObjectEntry {
   std::string name;
   double mass_kg = 0.0;
   double friction = 0.6;
+  /// OBJ only: how closely the parts' hulls are kept and their most vertices
+  /// (MeshObjectOptions::hull_tolerance_m, max_hull_vertices).
+  double hull_tolerance_m = MeshObjectOptions{}.hull_tolerance_m;
+  int max_hull_vertices = MeshObjectOptions{}.max_hull_vertices;
   /// Copies of this type in the pool, in [1, 10000].
   int count = 1;
 };

@@ -169,6 +169,8 @@ struct SettleReport {
   std::vector<int> removed_ids;   ///< objects removed because they left the container
   double max_linear_speed_mps = 0.0;    ///< the fastest present object at the end [m/s]
   double max_angular_speed_radps = 0.0; ///< the fastest-turning present object at the end [rad/s]
+  /// When timed out: the objects still at or above either speed limit, by id.
+  std::vector<int> moving_ids;
 };
 
 /// What Populate did: the drops, then the final settle.
