@@ -251,9 +251,9 @@ ObjectType MeshToObjectType(const Mesh& mesh, const MeshObjectOptions& options) 
                                 " must be finite and > 0");
   }
   if (options.max_hull_vertices < 8 || options.max_hull_vertices > 1000000) {
-    throw std::invalid_argument("mesh '" + name + "': max_hull_vertices = " +
-                                std::to_string(options.max_hull_vertices) +
-                                " must be in [8, 1000000]");
+    throw std::invalid_argument(
+        "mesh '" + name + "': max_hull_vertices = " + std::to_string(options.max_hull_vertices) +
+        " must be in [8, 1000000]");
   }
   if (!(options.hull_tolerance_m >= 0.0 && options.hull_tolerance_m <= 0.01)) {
     throw std::invalid_argument("mesh '" + name + "': hull_tolerance_m = " +

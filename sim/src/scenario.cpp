@@ -191,8 +191,9 @@ void ReadObjects(const Reader& r, const YAML::Node& n, const std::string& base_d
       r.Validated([&] { FindCatalogueType(entry.type, path + ".type"); });
       if (e["name"] || e["mass_kg"] || e["friction"] || e["hull_tolerance_m"] ||
           e["max_hull_vertices"]) {
-        r.Fail(path, "name, mass_kg, friction, hull_tolerance_m and max_hull_vertices apply to obj "
-                     "entries only");
+        r.Fail(path,
+               "name, mass_kg, friction, hull_tolerance_m and max_hull_vertices apply to obj "
+               "entries only");
       }
     }
     if (e["obj"]) {
@@ -224,8 +225,9 @@ void ReadObjects(const Reader& r, const YAML::Node& n, const std::string& base_d
       entry.cosmetic = ReadCosmetic(r, e["cosmetic"], path + ".cosmetic");
       if (e["name"] || e["mass_kg"] || e["friction"] || e["hull_tolerance_m"] ||
           e["max_hull_vertices"]) {
-        r.Fail(path, "name, mass_kg and friction go inside cosmetic (mass_kg, friction); "
-                     "hull_tolerance_m and max_hull_vertices apply to obj entries only");
+        r.Fail(path,
+               "name, mass_kg and friction go inside cosmetic (mass_kg, friction); "
+               "hull_tolerance_m and max_hull_vertices apply to obj entries only");
       }
     }
     if (e["count"]) {

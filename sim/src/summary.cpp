@@ -267,12 +267,14 @@ std::string SummaryToMarkdown(const SweepSummary& summary) {
   bool unsettled = false;
   for (const CellSummary& c : summary.cells) {
     for (const auto& [seed, ids] : c.unsettled) {
-      if (!unsettled) s << "Scenes that did not settle within `settle.timeout_s` before the round:\n\n";
+      if (!unsettled)
+        s << "Scenes that did not settle within `settle.timeout_s` before the round:\n\n";
       unsettled = true;
       s << "- " << Cell(c.scenario) << " / " << Cell(c.method) << " / " << Cell(c.variant)
         << ", seed " << seed << ": ";
       if (ids.empty()) s << "quiet at the end, for fewer than settle.quiet_steps steps";
-      for (std::size_t i = 0; i < ids.size(); ++i) s << (i ? ", " : "objects still moving: ") << ids[i];
+      for (std::size_t i = 0; i < ids.size(); ++i)
+        s << (i ? ", " : "objects still moving: ") << ids[i];
       s << "\n";
     }
   }

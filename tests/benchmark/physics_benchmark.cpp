@@ -11,10 +11,10 @@
 //   BM_Round/S           a round of at most three PCA attempts from the settled scene
 //
 // Counters: pairs = the broadphase's overlapping pairs, manifolds = contact manifolds (one per
-// pair of convex parts whose boxes overlap), points = contact points, steps = physics steps, frozen = objects held fixed in the trial, objects = awake in the
-// trial (present less frozen), attempts = attempts of the round.
-// The populate (drop and settle) of every scenario, mesh-bin included, is sim_benchmark's
-// BM_Populate. Run: build/bin/physics_benchmark [--benchmark_filter=mesh_bin].
+// pair of convex parts whose boxes overlap), points = contact points, steps = physics steps, frozen
+// = objects held fixed in the trial, objects = awake in the trial (present less frozen), attempts =
+// attempts of the round. The populate (drop and settle) of every scenario, mesh-bin included, is
+// sim_benchmark's BM_Populate. Run: build/bin/physics_benchmark [--benchmark_filter=mesh_bin].
 #include <benchmark/benchmark.h>
 
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -36,8 +36,7 @@ void BM_Trial(benchmark::State& state, const char* name) {
   }
   state.counters["steps"] = r.steps;
   state.counters["frozen"] = r.frozen_objects;
-  state.counters["objects"] =
-      static_cast<double>(s.world->PresentIds().size()) - r.frozen_objects;
+  state.counters["objects"] = static_cast<double>(s.world->PresentIds().size()) - r.frozen_objects;
   state.SetLabel(ToString(r.outcome));
 }
 
@@ -61,7 +60,8 @@ void BM_Step(benchmark::State& state, const char* name) {
     points += dispatcher.getManifoldByIndexInternal(i)->getNumContacts();
   }
   state.counters["objects"] = static_cast<double>(s.world->PresentIds().size());
-  state.counters["pairs"] = world.getBroadphase()->getOverlappingPairCache()->getNumOverlappingPairs();
+  state.counters["pairs"] =
+      world.getBroadphase()->getOverlappingPairCache()->getNumOverlappingPairs();
   state.counters["manifolds"] = dispatcher.getNumManifolds();
   state.counters["points"] = points;
 }
@@ -100,13 +100,14 @@ void BM_Round(benchmark::State& state, const char* name) {
   state.counters["successes"] = r.successes;
 }
 
-#define DBP_PHYSICS_BENCHMARKS(tag, name)                                                       \
-  BENCHMARK_CAPTURE(BM_Step, tag, name)->Unit(benchmark::kMillisecond)->UseRealTime();          \
-  BENCHMARK_CAPTURE(BM_Trial, tag, name)->Unit(benchmark::kMillisecond)->UseRealTime();         \
-  BENCHMARK_CAPTURE(BM_SettleAfterTrial, tag, name)                                             \
-      ->Unit(benchmark::kMillisecond)                                                           \
-      ->UseRealTime();                                                                          \
-  BENCHMARK_CAPTURE(BM_Round, tag, name)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)
+#define DBP_PHYSICS_BENCHMARKS(tag, name)                                                          \
+  BENCHMARK_CAPTURE(BM_Step, tag, name)->Unit(benchmark::kMillisecond)->UseRealTime();             \
+  BENCHMARK_CAPTURE(BM_Trial, tag, name)->Unit(benchmark::kMillisecond)->UseRealTime();            \
+  BENCHMARK_CAPTURE(BM_SettleAfterTrial, tag, name)->Unit(benchmark::kMillisecond)->UseRealTime(); \
+  BENCHMARK_CAPTURE(BM_Round, tag, name)                                                           \
+      ->Unit(benchmark::kMillisecond)                                                              \
+      ->UseRealTime()                                                                              \
+      ->Iterations(1)
 
 DBP_PHYSICS_BENCHMARKS(bin_45, "bin-45");
 DBP_PHYSICS_BENCHMARKS(cosmetics, "cosmetics");

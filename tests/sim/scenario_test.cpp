@@ -151,7 +151,8 @@ TEST(ScenarioTest, BadFilesNameTheKeyAndTheValue) {
   EXPECT_THROWS_NAMING(ParseScenario("objects: [{type: apple, count: 0}]\n", "s.yaml", "."),
                        "objects[0].count = 0");
   EXPECT_THROWS_NAMING(
-      ParseScenario("objects: [{obj: a.obj, mass_kg: 0.1, hull_tolerance_m: 0.5}]\n", "s.yaml", "."),
+      ParseScenario("objects: [{obj: a.obj, mass_kg: 0.1, hull_tolerance_m: 0.5}]\n", "s.yaml",
+                    "."),
       "objects[0].hull_tolerance_m = '0.5' is outside [0, 0.01]");
   EXPECT_THROWS_NAMING(
       ParseScenario("objects: [{obj: a.obj, mass_kg: 0.1, max_hull_vertices: 2}]\n", "s.yaml", "."),

@@ -63,7 +63,7 @@ struct MeshObjectOptions {
 /// A convex hull cut down to some of its vertices.
 struct SimplifiedHull {
   std::vector<Eigen::Vector3d> points_m;  ///< the vertices kept [m]
-  int hull_vertices = 0;                   ///< vertices of the full hull
+  int hull_vertices = 0;                  ///< vertices of the full hull
   /// The largest distance by which a dropped vertex lies outside the face planes of the kept
   /// hull [m] (0 when nothing was dropped): how far the simplified surface is inside the full one.
   double max_error_m = 0.0;
@@ -78,9 +78,9 @@ SimplifiedHull SimplifyHull(const std::vector<Eigen::Vector3d>& points, int max_
                             double tolerance_m = 0.0);
 
 /// An object type with one convex-hull part per mesh part (each simplified by SimplifyHull to the
-/// options' tolerance and vertex cap, said in the description). Throws std::invalid_argument if a part
-/// is degenerate (flat or fewer than 4 distinct vertices: named in the message) or the options are
-/// invalid.
+/// options' tolerance and vertex cap, said in the description). Throws std::invalid_argument if a
+/// part is degenerate (flat or fewer than 4 distinct vertices: named in the message) or the options
+/// are invalid.
 ObjectType MeshToObjectType(const Mesh& mesh, const MeshObjectOptions& options);
 
 /// LoadObj + MeshToObjectType; the default name is the file's stem.
