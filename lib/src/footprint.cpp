@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <cstdint>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
-
-#include <opencv2/imgproc.hpp>
 
 #include "reuse.h"
 
@@ -118,6 +117,83 @@ double EstimateRimDepth(const cv::Mat& depth_m, const cv::Mat& background_m,
   return Quantile(sample, background_m.empty() ? kRimQuantileFrame : kRimQuantileBackground);
 }
 
+// Runs of equal bytes in the rows of a 0/1 image, for labelling connected components run by run:
+// the images have few holes (a real frame's shadows, a few per cent of dropouts), so there are
+// far fewer runs than pixels.
+struct Runs {
+  std::vector<int> begin, end;  // run i covers columns [begin[i], end[i]) of its row
+  std::vector<int> row_first;   // the runs of row v are [row_first[v], row_first[v + 1])
+  int size() const { return static_cast<int>(begin.size()); }
+};
+
+// The first column in [u, n) whose byte differs from `value` (0 or 1), or n.
+int SkipEqual(const uint8_t* row, int u, int n, uint8_t value) {
+#if defined(__GNUC__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  const uint64_t pattern = 0x0101010101010101ull * value;
+  for (; u + 8 <= n; u += 8) {
+    uint64_t word;
+    std::memcpy(&word, row + u, 8);
+    if (const uint64_t diff = word ^ pattern) return u + (__builtin_ctzll(diff) >> 3);
+  }
+#endif
+  while (u < n && row[u] == value) ++u;
+  return u;
+}
+
+// The runs of `value` in every row of `image` (CV_8UC1 of 0 and 1).
+void FindRuns(const cv::Mat& image, uint8_t value, Runs& runs) {
+  runs.begin.clear();
+  runs.end.clear();
+  runs.row_first.assign(image.rows + 1, 0);
+  const int n = image.cols;
+  for (int v = 0; v < image.rows; ++v) {
+    const uint8_t* row = image.ptr<uint8_t>(v);
+    runs.row_first[v] = runs.size();
+    for (int u = SkipEqual(row, 0, n, 1 - value); u < n;) {
+      const int e = SkipEqual(row, u, n, value);
+      runs.begin.push_back(u);
+      runs.end.push_back(e);
+      u = SkipEqual(row, e, n, 1 - value);
+    }
+  }
+  runs.row_first[image.rows] = runs.size();
+}
+
+int FindRoot(std::vector<int>& parent, int i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
+  }
+  return i;
+}
+
+// Labels the connected components of the runs: root[i] is the smallest run index of run i's
+// component. Runs of consecutive rows join when they share a column (4-connectivity) or, with
+// `diagonal`, also when they touch at a corner (8-connectivity).
+void LabelRuns(const Runs& runs, bool diagonal, std::vector<int>& root) {
+  root.resize(runs.size());
+  for (int i = 0; i < runs.size(); ++i) root[i] = i;
+  const int reach = diagonal ? 1 : 0;
+  for (std::size_t v = 1; v + 1 < runs.row_first.size(); ++v) {
+    int i = runs.row_first[v - 1], j = runs.row_first[v];
+    const int i_end = runs.row_first[v], j_end = runs.row_first[v + 1];
+    while (i < i_end && j < j_end) {
+      if (runs.begin[i] < runs.end[j] + reach && runs.begin[j] < runs.end[i] + reach) {
+        const int a = FindRoot(root, i), b = FindRoot(root, j);
+        if (a < b) root[b] = a;
+        if (b < a) root[a] = b;
+      }
+      // The run that ends first touches nothing further along the other row.
+      if (runs.end[i] < runs.end[j]) {
+        ++i;
+      } else {
+        ++j;
+      }
+    }
+  }
+  for (int i = 0; i < runs.size(); ++i) root[i] = root[root[i]];
+}
+
 }  // namespace
 
 ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics,
@@ -152,7 +228,8 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   using internal::ReusableMat;
   thread_local cv::Mat spare_inside, spare_valid, spare_depth, spare_known, spare_lateral,
       spare_coarse, spare_coarse_px, spare_coarse_lateral, spare_block_min, spare_block_box;
-  thread_local cv::Mat labels, stats, centroids;
+  thread_local Runs runs;
+  thread_local std::vector<int> root;
   map.inside = ReusableMat(spare_inside, height, width, CV_8UC1);
   cv::Mat valid = ReusableMat(spare_valid, height, width, CV_8UC1);
   int num_valid = 0;
@@ -160,48 +237,70 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
     const float* in = depth_m.ptr<float>(v);
     uint8_t* inside = map.inside.ptr<uint8_t>(v);
     uint8_t* ok = valid.ptr<uint8_t>(v);
-    const bool row_inside = !workspace.roi || (v >= workspace.roi->y &&
-                                               v < workspace.roi->y + workspace.roi->height);
-    for (int u = 0; u < width; ++u) {
-      inside[u] = whole_image || (row_inside && workspace.Contains(u, v));
-      ok[u] = IsValidDepth(in[u]);
-      num_valid += ok[u];
+    if (whole_image) {
+      std::memset(inside, 1, width);
+    } else {
+      std::memset(inside, 0, width);
+      if (!workspace.roi || (v >= workspace.roi->y && v < workspace.roi->y + workspace.roi->height)) {
+        const int u0 = workspace.roi ? workspace.roi->x : 0;
+        const int u1 = workspace.roi ? workspace.roi->x + workspace.roi->width : width;
+        const uint8_t* mask = workspace.mask.empty() ? nullptr : workspace.mask.ptr<uint8_t>(v);
+        for (int u = u0; u < u1; ++u) inside[u] = mask == nullptr || mask[u] != 0;
+      }
     }
+    int count = 0;
+    for (int u = 0; u < width; ++u) {
+      ok[u] = in[u] > 0.0f && in[u] < std::numeric_limits<float>::infinity();
+      count += ok[u];
+    }
+    num_valid += count;
   }
 
   // Where the image has no reading (docs/algorithm.md, "DBP+"): what is there depends on the
   // hole. First, a patch of readings that holes surround on every side and that is smaller than
   // a finger pad (finger_width_m x finger_thickness_m) is no surface the gripper could rely on:
   // on a real sensor such patches are flying or specular pixels. It becomes part of the hole.
-  // The obstacle depth of each hole, by its label in `labels`.
-  std::vector<float> hole_fill;
+  // The components are labelled run by run (Runs); the areas are summed pixel by pixel in raster
+  // order, the order of the per-pixel labelling they replace.
+  std::vector<float> hole_fill;  // the obstacle depth of each hole, by the root of its runs
   if (num_valid < width * height) {
-    const int n = cv::connectedComponentsWithStats(valid, labels, stats, centroids, 4, CV_32S);
-    if (n > 2) {
+    FindRuns(valid, 1, runs);
+    LabelRuns(runs, false, root);
+    const int n = runs.size();
+    std::vector<char> at_border(n, 0);
+    int num_components = 0;
+    for (int v = 0; v < height; ++v) {
+      for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+        num_components += root[i] == i;
+        if (v == 0 || v == height - 1 || runs.begin[i] == 0 || runs.end[i] == width) {
+          at_border[root[i]] = 1;
+        }
+      }
+    }
+    if (num_components > 1) {
       const double pad_m2 = options.finger_width_m * options.finger_thickness_m;
       const double per_px = 1.0 / (intrinsics.fx * intrinsics.fy);
       std::vector<double> area(n, 0.0);
+      bool any = false;
       for (int v = 0; v < height; ++v) {
         const float* in = depth_m.ptr<float>(v);
-        const int* l = labels.ptr<int>(v);
-        for (int u = 0; u < width; ++u) area[l[u]] += static_cast<double>(in[u]) * in[u] * per_px;
-      }
-      std::vector<char> speckle(n, 0);
-      bool any = false;
-      for (int i = 1; i < n; ++i) {
-        const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
-        const bool at_border = x == 0 || y == 0 ||
-                               x + stats.at<int>(i, cv::CC_STAT_WIDTH) == width ||
-                               y + stats.at<int>(i, cv::CC_STAT_HEIGHT) == height;
-        speckle[i] = !at_border && area[i] < pad_m2;
-        any = any || speckle[i];
+        for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+          const int r = root[i];
+          if (at_border[r]) continue;
+          any = true;
+          for (int u = runs.begin[i]; u < runs.end[i]; ++u) {
+            area[r] += static_cast<double>(in[u]) * in[u] * per_px;
+          }
+        }
       }
       if (any) {
         for (int v = 0; v < height; ++v) {
-          const int* l = labels.ptr<int>(v);
           uint8_t* ok = valid.ptr<uint8_t>(v);
-          for (int u = 0; u < width; ++u) {
-            if (speckle[l[u]]) ok[u] = 0;
+          for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+            const int r = root[i];
+            if (!at_border[r] && area[r] < pad_m2) {
+              std::memset(ok + runs.begin[i], 0, runs.end[i] - runs.begin[i]);
+            }
           }
         }
       }
@@ -211,125 +310,166 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
     // rim. One enclosed by readings inside the workspace is a shadow beside a depth edge (the
     // surface the camera looks at there is the far side of the edge) or a dropout on one surface:
     // an obstacle at the deepest reading on its border.
-    thread_local cv::Mat holes;
-    cv::bitwise_xor(valid, cv::Scalar(1), holes);
-    const int h = cv::connectedComponentsWithStats(holes, labels, stats, centroids, 8, CV_32S);
+    FindRuns(valid, 0, runs);
+    LabelRuns(runs, true, root);
+    const int h = runs.size();
     std::vector<char> open(h, 0);
     std::vector<float> deepest(h, 0.0f);
-    for (int i = 1; i < h; ++i) {
-      const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
-      open[i] = x == 0 || y == 0 || x + stats.at<int>(i, cv::CC_STAT_WIDTH) == width ||
-                y + stats.at<int>(i, cv::CC_STAT_HEIGHT) == height;
-    }
     for (int v = 0; v < height; ++v) {
-      const int* l = labels.ptr<int>(v);
       const uint8_t* inside = map.inside.ptr<uint8_t>(v);
       const float* in = depth_m.ptr<float>(v);
-      const uint8_t* ok = valid.ptr<uint8_t>(v);
-      for (int u = 0; u < width; ++u) {
-        const int i = l[u];
-        if (i == 0) {
-          continue;
-        }
-        if (!inside[u]) open[i] = 1;
-        // The 4-neighbours with a reading border the hole.
-        if (u > 0 && ok[u - 1]) deepest[i] = std::max(deepest[i], in[u - 1]);
-        if (u + 1 < width && ok[u + 1]) deepest[i] = std::max(deepest[i], in[u + 1]);
-        if (v > 0 && valid.ptr<uint8_t>(v - 1)[u]) {
-          deepest[i] = std::max(deepest[i], depth_m.ptr<float>(v - 1)[u]);
-        }
-        if (v + 1 < height && valid.ptr<uint8_t>(v + 1)[u]) {
-          deepest[i] = std::max(deepest[i], depth_m.ptr<float>(v + 1)[u]);
+      const uint8_t* above = v > 0 ? valid.ptr<uint8_t>(v - 1) : nullptr;
+      const uint8_t* below = v + 1 < height ? valid.ptr<uint8_t>(v + 1) : nullptr;
+      const float* in_above = v > 0 ? depth_m.ptr<float>(v - 1) : nullptr;
+      const float* in_below = v + 1 < height ? depth_m.ptr<float>(v + 1) : nullptr;
+      for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+        const int r = root[i], b = runs.begin[i], e = runs.end[i];
+        char& o = open[r];
+        float& deep = deepest[r];
+        if (v == 0 || v == height - 1 || b == 0 || e == width) o = 1;
+        // The 4-neighbours with a reading border the hole: the run's two ends, and the pixels
+        // above and below it.
+        if (b > 0) deep = std::max(deep, in[b - 1]);
+        if (e < width) deep = std::max(deep, in[e]);
+        for (int u = b; u < e; ++u) {
+          if (!inside[u]) o = 1;
+          if (above != nullptr && above[u]) deep = std::max(deep, in_above[u]);
+          if (below != nullptr && below[u]) deep = std::max(deep, in_below[u]);
         }
       }
     }
     hole_fill.resize(h);
-    for (int i = 1; i < h; ++i) hole_fill[i] = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+    for (int i = 0; i < h; ++i) {
+      if (root[i] == i) hole_fill[i] = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+    }
   }
 
+  // The map's images, the coarse cells and the blocks, in one pass over the rows. A block's
+  // lateral box is the extremes of the products xn[u] * lateral and yn[v] * lateral over its
+  // pixels; since a correctly rounded product is monotonic in each factor, the extremes are
+  // those of each column's (row's) smallest and largest lateral depth, the same doubles.
   map.depth_m = ReusableMat(spare_depth, height, width, CV_32FC1);
   map.known = ReusableMat(spare_known, height, width, CV_8UC1);
-  const int cw = (width + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
-  const int ch = (height + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
   map.lateral_m = ReusableMat(spare_lateral, height, width, CV_32FC1);
+  constexpr int kC = ObstacleMap::kCell;
+  constexpr int kB = ObstacleMap::kBlock;
+  const int cw = (width + kC - 1) / kC, ch = (height + kC - 1) / kC;
+  const int bw = (width + kB - 1) / kB, bh = (height + kB - 1) / kB;
   map.coarse_m = ReusableMat(spare_coarse, ch, cw, CV_32FC1);
-  map.coarse_m.setTo(std::numeric_limits<float>::infinity());
   map.coarse_px = ReusableMat(spare_coarse_px, ch, cw, CV_32SC2);
   map.coarse_lateral_m = ReusableMat(spare_coarse_lateral, ch, cw, CV_32FC1);
+  map.block_min_m = ReusableMat(spare_block_min, bh, bw, CV_32FC1);
+  map.block_box_m = ReusableMat(spare_block_box, bh, bw, CV_64FC4);
+  map.xn.resize(width);
+  map.yn.resize(height);
+  for (int u = 0; u < width; ++u) map.xn[u] = (u - intrinsics.cx) / intrinsics.fx;
+  for (int v = 0; v < height; ++v) map.yn[v] = (v - intrinsics.cy) / intrinsics.fy;
+  constexpr float kFloatInf = std::numeric_limits<float>::infinity();
+  std::vector<float> col_min(width), col_lo(width), col_hi(width);
   float lat_hi = 0.0f;
-  float lo = std::numeric_limits<float>::infinity(), hi = 0.0f;
+  float lo = kFloatInf, hi = 0.0f;
   for (int v = 0; v < height; ++v) {
     const float* in = depth_m.ptr<float>(v);
     const uint8_t* ok = valid.ptr<uint8_t>(v);
-    const int* hole = hole_fill.empty() ? nullptr : labels.ptr<int>(v);
     const uint8_t* inside = map.inside.ptr<uint8_t>(v);
     float* out = map.depth_m.ptr<float>(v);
     uint8_t* known = map.known.ptr<uint8_t>(v);
     float* lateral = map.lateral_m.ptr<float>(v);
-    float* coarse = map.coarse_m.ptr<float>(v / ObstacleMap::kCell);
-    cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / ObstacleMap::kCell);
-    float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / ObstacleMap::kCell);
     for (int u = 0; u < width; ++u) {
       const float d = in[u];
-      float o, l;
-      uint8_t k = 0;
-      if (!ok[u]) {
-        // The obstacle stands where the pixel's ray crosses its depth.
-        o = l = hole_fill[hole[u]];
-        ++map.num_no_reading;
-      } else if (inside[u]) {
-        o = l = d;
-        k = 1;
-      } else {
-        o = std::min(d, rim);
-        l = d;
+      out[u] = inside[u] ? d : std::min(d, rim);
+      lateral[u] = d;
+      known[u] = ok[u] & inside[u];
+    }
+    if (!hole_fill.empty()) {
+      // The obstacle of a pixel without a reading stands where its ray crosses its depth.
+      for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+        const float f = hole_fill[root[i]];
+        for (int u = runs.begin[i]; u < runs.end[i]; ++u) out[u] = lateral[u] = f;
+        map.num_no_reading += runs.end[i] - runs.begin[i];
       }
-      out[u] = o;
-      known[u] = k;
-      lateral[u] = l;
-      const int cu = u / ObstacleMap::kCell;
-      if (o < coarse[cu]) {
-        coarse[cu] = o;
-        coarse_px[cu] = cv::Vec2i(u, v);
-        coarse_lat[cu] = l;
+    }
+    for (int u = 0; u < width; ++u) {
+      lo = std::min(lo, out[u]);
+      hi = std::max(hi, out[u]);
+      lat_hi = std::max(lat_hi, lateral[u]);
+    }
+    // Coarse cells: the closest pixel, the first in raster order among equals.
+    if (v % kC == 0) {
+      float* coarse = map.coarse_m.ptr<float>(v / kC);
+      cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / kC);
+      for (int c = 0; c < cw; ++c) {
+        coarse[c] = kFloatInf;
+        coarse_px[c] = cv::Vec2i(0, 0);
       }
-      lo = std::min(lo, o);
-      hi = std::max(hi, o);
-      lat_hi = std::max(lat_hi, l);
+    }
+    float* coarse = map.coarse_m.ptr<float>(v / kC);
+    cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / kC);
+    float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / kC);
+    // Selects instead of branches: on noisy depths each comparison goes either way.
+    for (int c = 0; c < cw; ++c) {
+      const int u_end = std::min(width, (c + 1) * kC);
+      int best = c * kC;
+      float m = out[best];
+      for (int u = best + 1; u < u_end; ++u) {
+        const bool closer = out[u] < m;
+        m = closer ? out[u] : m;
+        best = closer ? u : best;
+      }
+      const bool closer = m < coarse[c];
+      coarse[c] = closer ? m : coarse[c];
+      coarse_px[c][0] = closer ? best : coarse_px[c][0];
+      coarse_px[c][1] = closer ? v : coarse_px[c][1];
+      coarse_lat[c] = closer ? lateral[best] : coarse_lat[c];
+    }
+    // Blocks: the smallest obstacle depth of each column and the extremes of each column's lateral
+    // depth over the block's rows; the rows' products as they come.
+    const int bv = v / kB;
+    float* bmin = map.block_min_m.ptr<float>(bv);
+    cv::Vec4d* box = map.block_box_m.ptr<cv::Vec4d>(bv);
+    if (v % kB == 0) {
+      std::copy(out, out + width, col_min.begin());
+      std::copy(lateral, lateral + width, col_lo.begin());
+      std::copy(lateral, lateral + width, col_hi.begin());
+      for (int b = 0; b < bw; ++b) box[b] = cv::Vec4d(kInf, -kInf, kInf, -kInf);
+    } else {
+      for (int u = 0; u < width; ++u) {
+        col_min[u] = std::min(col_min[u], out[u]);
+        col_lo[u] = std::min(col_lo[u], lateral[u]);
+        col_hi[u] = std::max(col_hi[u], lateral[u]);
+      }
+    }
+    const double yn = map.yn[v];
+    for (int b = 0; b < bw; ++b) {
+      const int u_end = std::min(width, (b + 1) * kB);
+      float l_lo = lateral[b * kB], l_hi = l_lo;
+      for (int u = b * kB + 1; u < u_end; ++u) {
+        l_lo = std::min(l_lo, lateral[u]);
+        l_hi = std::max(l_hi, lateral[u]);
+      }
+      const double y_lo = yn * (yn >= 0.0 ? l_lo : l_hi), y_hi = yn * (yn >= 0.0 ? l_hi : l_lo);
+      cv::Vec4d& bb = box[b];
+      bb[2] = std::min(bb[2], y_lo);
+      bb[3] = std::max(bb[3], y_hi);
+    }
+    if (v % kB == kB - 1 || v == height - 1) {
+      for (int b = 0; b < bw; ++b) {
+        const int u_end = std::min(width, (b + 1) * kB);
+        float m = kFloatInf;
+        cv::Vec4d& bb = box[b];
+        for (int u = b * kB; u < u_end; ++u) {
+          m = std::min(m, col_min[u]);
+          const double xn = map.xn[u];
+          bb[0] = std::min(bb[0], xn * (xn >= 0.0 ? col_lo[u] : col_hi[u]));
+          bb[1] = std::max(bb[1], xn * (xn >= 0.0 ? col_hi[u] : col_lo[u]));
+        }
+        bmin[b] = m;
+      }
     }
   }
   map.min_depth_m = lo;
   map.max_depth_m = hi;
   map.max_lateral_m = lat_hi;
-  map.xn.resize(width);
-  map.yn.resize(height);
-  for (int u = 0; u < width; ++u) map.xn[u] = (u - intrinsics.cx) / intrinsics.fx;
-  for (int v = 0; v < height; ++v) map.yn[v] = (v - intrinsics.cy) / intrinsics.fy;
-
-  constexpr int kB = ObstacleMap::kBlock;
-  const int bw = (width + kB - 1) / kB, bh = (height + kB - 1) / kB;
-  map.block_min_m = ReusableMat(spare_block_min, bh, bw, CV_32FC1);
-  map.block_min_m.setTo(std::numeric_limits<float>::infinity());
-  map.block_box_m = ReusableMat(spare_block_box, bh, bw, CV_64FC4);
-  map.block_box_m.setTo(cv::Scalar(kInf, -kInf, kInf, -kInf));
-  for (int v = 0; v < height; ++v) {
-    const float* o = map.depth_m.ptr<float>(v);
-    const float* l = map.lateral_m.ptr<float>(v);
-    float* bmin = map.block_min_m.ptr<float>(v / kB);
-    cv::Vec4d* box = map.block_box_m.ptr<cv::Vec4d>(v / kB);
-    const double yn = map.yn[v];
-    for (int u = 0; u < width; ++u) {
-      const int b = u / kB;
-      bmin[b] = std::min(bmin[b], o[u]);
-      // The same products as MinDepthUnder's per-pixel test.
-      const double x = map.xn[u] * l[u], y = yn * l[u];
-      cv::Vec4d& bb = box[b];
-      bb[0] = std::min(bb[0], x);
-      bb[1] = std::max(bb[1], x);
-      bb[2] = std::min(bb[2], y);
-      bb[3] = std::max(bb[3], y);
-    }
-  }
   return map;
 }
 

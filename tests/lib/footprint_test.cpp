@@ -4,12 +4,14 @@
 
 #include <cctype>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <random>
 #include <string>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "dbp/config.h"
 #include "dbp/dbp_plus.h"
@@ -255,6 +257,211 @@ TEST(ObstacleMap, EstimatesTheRimFromTheReadingsOutsideTheWorkspace) {
   // A frame without any reading cannot be estimated.
   const std::string m = Thrown([] { Map(FlatDepth(kW, kH, 0.0f)); });
   EXPECT_NE(m.find("footprint.rim_depth_m"), std::string::npos) << m;
+}
+
+// The obstacle map as its definition reads (footprint.h), pixel by pixel, with OpenCV's
+// per-pixel connected-component labelling: the reference for MakeObstacleMap's run-based
+// labelling and its fused passes. `rim` is the rim depth (given, not estimated).
+ObstacleMap ReferenceMap(const cv::Mat& depth, const Intrinsics& k, const Workspace& ws,
+                         const FootprintOptions& o, float rim) {
+  const int w = depth.cols, h = depth.rows;
+  const bool whole = !ws.roi && ws.mask.empty();
+  ObstacleMap map;
+  map.intrinsics = k;
+  map.rim_depth_m = rim;
+  map.inside = cv::Mat(h, w, CV_8UC1);
+  cv::Mat valid(h, w, CV_8UC1);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      map.inside.at<uint8_t>(v, u) = whole || ws.Contains(u, v);
+      valid.at<uint8_t>(v, u) = IsValidDepth(depth.at<float>(v, u));
+    }
+  }
+  cv::Mat labels, stats, centroids;
+  const auto at_border = [&](int i) {
+    const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
+    return x == 0 || y == 0 || x + stats.at<int>(i, cv::CC_STAT_WIDTH) == w ||
+           y + stats.at<int>(i, cv::CC_STAT_HEIGHT) == h;
+  };
+  // Speckles: 4-connected patches of readings off the border, smaller than a pad, when there
+  // are at least two patches.
+  const int n = cv::connectedComponentsWithStats(valid, labels, stats, centroids, 4, CV_32S);
+  if (cv::countNonZero(valid) < w * h && n > 2) {
+    std::vector<double> area(n, 0.0);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const double d = depth.at<float>(v, u);
+        area[labels.at<int>(v, u)] += d * d * (1.0 / (k.fx * k.fy));
+      }
+    }
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const int i = labels.at<int>(v, u);
+        if (i > 0 && !at_border(i) && area[i] < o.finger_width_m * o.finger_thickness_m) {
+          valid.at<uint8_t>(v, u) = 0;
+        }
+      }
+    }
+  }
+  // Holes: 8-connected; open ones at the rim, enclosed ones at their deepest 4-neighbour.
+  cv::Mat holes = 1 - valid;
+  const int m = cv::connectedComponentsWithStats(holes, labels, stats, centroids, 8, CV_32S);
+  std::vector<char> open(m, 0);
+  std::vector<float> deepest(m, 0.0f);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const int i = labels.at<int>(v, u);
+      if (i == 0) continue;
+      open[i] = open[i] || at_border(i) || !map.inside.at<uint8_t>(v, u);
+      const int nb[4][2] = {{u - 1, v}, {u + 1, v}, {u, v - 1}, {u, v + 1}};
+      for (const auto& p : nb) {
+        if (p[0] >= 0 && p[1] >= 0 && p[0] < w && p[1] < h && valid.at<uint8_t>(p[1], p[0])) {
+          deepest[i] = std::max(deepest[i], depth.at<float>(p[1], p[0]));
+        }
+      }
+    }
+  }
+  map.depth_m = cv::Mat(h, w, CV_32FC1);
+  map.lateral_m = cv::Mat(h, w, CV_32FC1);
+  map.known = cv::Mat(h, w, CV_8UC1);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const float d = depth.at<float>(v, u);
+      const int i = labels.at<int>(v, u);
+      const float fill = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+      const bool ok = valid.at<uint8_t>(v, u), in = map.inside.at<uint8_t>(v, u);
+      map.depth_m.at<float>(v, u) = !ok ? fill : in ? d : std::min(d, rim);
+      map.lateral_m.at<float>(v, u) = ok ? d : fill;
+      map.known.at<uint8_t>(v, u) = ok && in;
+      map.num_no_reading += !ok;
+    }
+  }
+  for (int u = 0; u < w; ++u) map.xn.push_back((u - k.cx) / k.fx);
+  for (int v = 0; v < h; ++v) map.yn.push_back((v - k.cy) / k.fy);
+  // Cells: the first closest pixel in raster order; blocks: the closest depth and the lateral
+  // box of the points.
+  constexpr int kC = ObstacleMap::kCell, kB = ObstacleMap::kBlock;
+  map.coarse_m = cv::Mat((h + kC - 1) / kC, (w + kC - 1) / kC, CV_32FC1,
+                         cv::Scalar(std::numeric_limits<float>::infinity()));
+  map.coarse_px = cv::Mat(map.coarse_m.size(), CV_32SC2, cv::Scalar(0, 0));
+  map.coarse_lateral_m = cv::Mat(map.coarse_m.size(), CV_32FC1, cv::Scalar(0));
+  map.block_min_m = cv::Mat((h + kB - 1) / kB, (w + kB - 1) / kB, CV_32FC1,
+                            cv::Scalar(std::numeric_limits<float>::infinity()));
+  const double inf = std::numeric_limits<double>::infinity();
+  map.block_box_m = cv::Mat(map.block_min_m.size(), CV_64FC4, cv::Scalar(inf, -inf, inf, -inf));
+  map.min_depth_m = inf;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const float d = map.depth_m.at<float>(v, u), l = map.lateral_m.at<float>(v, u);
+      if (d < map.coarse_m.at<float>(v / kC, u / kC)) {
+        map.coarse_m.at<float>(v / kC, u / kC) = d;
+        map.coarse_px.at<cv::Vec2i>(v / kC, u / kC) = cv::Vec2i(u, v);
+        map.coarse_lateral_m.at<float>(v / kC, u / kC) = l;
+      }
+      float& b = map.block_min_m.at<float>(v / kB, u / kB);
+      b = std::min(b, d);
+      cv::Vec4d& box = map.block_box_m.at<cv::Vec4d>(v / kB, u / kB);
+      const double x = map.xn[u] * l, y = map.yn[v] * l;
+      box = cv::Vec4d(std::min(box[0], x), std::max(box[1], x), std::min(box[2], y),
+                      std::max(box[3], y));
+      map.min_depth_m = std::min(map.min_depth_m, static_cast<double>(d));
+      map.max_depth_m = std::max(map.max_depth_m, static_cast<double>(d));
+      map.max_lateral_m = std::max(map.max_lateral_m, static_cast<double>(l));
+    }
+  }
+  return map;
+}
+
+// Whether two images have the same size, type and bytes.
+bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size() || a.type() != b.type()) return false;
+  for (int v = 0; v < a.rows; ++v) {
+    if (std::memcmp(a.ptr(v), b.ptr(v), a.cols * a.elemSize()) != 0) return false;
+  }
+  return true;
+}
+
+// Random frames with every kind of hole: scattered dropouts (single pixels and clumps), larger
+// holes with speckles of readings inside (some smaller than a pad, some not, some touching the
+// hole's edge), holes at the image's border, NaN, inf and negative readings, sizes that are no
+// multiple of the cells or blocks, and workspaces given by a ROI, a mask or both.
+TEST(ObstacleMap, PropertyEqualsThePixelByPixelDefinition) {
+  std::mt19937_64 rng(test::TestSeed(17));
+  const auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * test::Uniform01(rng); };
+  const auto integer = [&](int lo, int hi) { return lo + static_cast<int>(rng() % (hi - lo + 1)); };
+  const float kBad[] = {0.0f, std::nanf(""), std::numeric_limits<float>::infinity(), -0.3f};
+  const int iterations = test::TestIterations(150);
+  for (int it = 0; it < iterations; ++it) {
+    const int w = integer(1, 90), h = integer(1, 70);
+    Intrinsics k;
+    k.fx = uniform(20.0, 300.0);
+    k.fy = k.fx * uniform(0.8, 1.25);
+    k.cx = uniform(-10.0, w + 10.0);
+    k.cy = uniform(-10.0, h + 10.0);
+    cv::Mat depth(h, w, CV_32FC1);
+    const double base = uniform(0.3, 1.2), slope = uniform(-0.01, 0.01);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        depth.at<float>(v, u) = static_cast<float>(base + slope * (u - v) + uniform(-0.02, 0.02));
+      }
+    }
+    const double dropout = it % 4 == 0 ? 0.0 : uniform(0.0, 0.4);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        if (test::Uniform01(rng) < dropout) depth.at<float>(v, u) = kBad[rng() % 4];
+      }
+    }
+    for (int r = integer(0, 4); r > 0; --r) {
+      const int x0 = integer(-5, w), y0 = integer(-5, h);
+      const cv::Rect hole =
+          cv::Rect(x0, y0, integer(1, 30), integer(1, 30)) & cv::Rect(0, 0, w, h);
+      depth(hole).setTo(cv::Scalar(kBad[rng() % 4]));
+      for (int s = integer(0, 3); s > 0 && !hole.empty(); --s) {
+        const cv::Rect speck = cv::Rect(integer(hole.x, hole.x + hole.width - 1),
+                                        integer(hole.y, hole.y + hole.height - 1),
+                                        integer(1, 6), integer(1, 6)) &
+                               hole;
+        depth(speck).setTo(cv::Scalar(uniform(0.2, 1.0)));
+      }
+    }
+    Workspace ws;
+    const int kind = it % 4;  // 0 whole image, 1 ROI, 2 mask, 3 both
+    if (kind == 1 || kind == 3) {
+      const int x = integer(0, w - 1), y = integer(0, h - 1);
+      ws.roi = cv::Rect(x, y, integer(1, w - x), integer(1, h - y));
+    }
+    if (kind >= 2) {
+      ws.mask = cv::Mat(h, w, CV_8UC1);
+      for (int v = 0; v < h; ++v) {
+        for (int u = 0; u < w; ++u) ws.mask.at<uint8_t>(v, u) = rng() % 8 ? 255 : 0;
+      }
+    }
+    FootprintOptions o;
+    o.rim_depth_m = uniform(0.2, 1.0);
+    const ObstacleMap want = ReferenceMap(depth, k, ws, o, static_cast<float>(o.rim_depth_m));
+    // Twice: the second map reuses the first one's buffers once it is dropped.
+    for (int pass = 0; pass < 2; ++pass) {
+      const ObstacleMap got = MakeObstacleMap(depth, k, ws, o);
+      SCOPED_TRACE("iteration " + std::to_string(it) + ", pass " + std::to_string(pass) + ", " +
+                   std::to_string(w) + "x" + std::to_string(h));
+      EXPECT_TRUE(SameBytes(got.inside, want.inside));
+      EXPECT_TRUE(SameBytes(got.depth_m, want.depth_m));
+      EXPECT_TRUE(SameBytes(got.known, want.known));
+      EXPECT_TRUE(SameBytes(got.lateral_m, want.lateral_m));
+      EXPECT_TRUE(SameBytes(got.coarse_m, want.coarse_m));
+      EXPECT_TRUE(SameBytes(got.coarse_px, want.coarse_px));
+      EXPECT_TRUE(SameBytes(got.coarse_lateral_m, want.coarse_lateral_m));
+      EXPECT_TRUE(SameBytes(got.block_min_m, want.block_min_m));
+      EXPECT_TRUE(SameBytes(got.block_box_m, want.block_box_m));
+      EXPECT_EQ(got.min_depth_m, want.min_depth_m);
+      EXPECT_EQ(got.max_depth_m, want.max_depth_m);
+      EXPECT_EQ(got.max_lateral_m, want.max_lateral_m);
+      EXPECT_EQ(got.num_no_reading, want.num_no_reading);
+      EXPECT_EQ(got.xn, want.xn);
+      EXPECT_EQ(got.yn, want.yn);
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
 }
 
 TEST(MinDepthUnder, UsesThePerspectiveOfTheIntrinsics) {
