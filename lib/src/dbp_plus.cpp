@@ -161,23 +161,25 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
       if (point[i].x < 0) continue;
       const double radius = radius_px(i);
       const int r = static_cast<int>(std::ceil(radius / cell));
-      bool top = true;
-      for (int dy = -r; dy <= r && top; ++dy) {
-        const int y = cy + dy;
-        if (y < 0 || y >= ch) continue;
-        for (int dx = -r; dx <= r; ++dx) {
-          const int x = cx + dx;
-          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
-          const std::size_t j = static_cast<std::size_t>(y) * cw + x;
-          if (point[j].x < 0) continue;
-          const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
-          if (du * du + dv * dv <= radius * radius && before(j, i)) {
-            top = false;
-            break;
+      // Whether the cells within `reach` of this one hold a point within the radius that comes
+      // first. The adjacent cells are tried before the whole disc: on noisy depths one of them
+      // usually rules the cell out, and the answer does not depend on the order.
+      const auto beaten = [&](int reach) {
+        for (int dy = -reach; dy <= reach; ++dy) {
+          const int y = cy + dy;
+          if (y < 0 || y >= ch) continue;
+          for (int dx = -reach; dx <= reach; ++dx) {
+            const int x = cx + dx;
+            if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
+            const std::size_t j = static_cast<std::size_t>(y) * cw + x;
+            if (point[j].x < 0) continue;
+            const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
+            if (du * du + dv * dv <= radius * radius && before(j, i)) return true;
           }
         }
-      }
-      if (top) found.push_back(i);
+        return false;
+      };
+      if (!beaten(std::min(r, 1)) && !beaten(r)) found.push_back(i);
     }
   }
   std::sort(found.begin(), found.end(), before);
@@ -286,16 +288,24 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
   const int cw = (width + kCell - 1) / kCell, ch = (height + kCell - 1) / kCell;
   std::vector<cv::Point> best(static_cast<std::size_t>(cw) * ch, cv::Point(-1, -1));
   std::vector<float> depth(best.size(), std::numeric_limits<float>::infinity());
+  // Selects instead of branches: on noisy depths each comparison goes either way.
   for (int v = 0; v < height; ++v) {
     const float* d = map.depth_m.ptr<float>(v);
     const uint8_t* known = map.known.ptr<uint8_t>(v);
-    for (int u = 0; u < width; ++u) {
-      if (!known[u]) continue;
-      const std::size_t c = static_cast<std::size_t>(v / kCell) * cw + u / kCell;
-      if (d[u] < depth[c]) {
-        depth[c] = d[u];
-        best[c] = {u, v};
+    float* cell_depth = depth.data() + static_cast<std::size_t>(v / kCell) * cw;
+    cv::Point* cell_best = best.data() + static_cast<std::size_t>(v / kCell) * cw;
+    for (int c = 0; c < cw; ++c) {
+      float m = cell_depth[c];
+      int x = -1;
+      for (int u = c * kCell; u < std::min(width, (c + 1) * kCell); ++u) {
+        const bool closer = (known[u] != 0) & (d[u] < m);
+        m = closer ? d[u] : m;
+        x = closer ? u : x;
       }
+      cell_depth[c] = m;
+      const bool found = x >= 0;
+      cell_best[c].x = found ? x : cell_best[c].x;
+      cell_best[c].y = found ? v : cell_best[c].y;
     }
   }
   const double fx = map.intrinsics.fx;
