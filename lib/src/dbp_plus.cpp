@@ -44,7 +44,7 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
              double drop_m) {
   Run run;
   const cv::Mat& depth = map.depth_m;
-  const int cu = static_cast<int>(std::lround(c.x)), cv_ = static_cast<int>(std::lround(c.y));
+  const int cu = internal::RoundHalfAway(c.x), cv_ = internal::RoundHalfAway(c.y);
   if (cu < 0 || cv_ < 0 || cu >= depth.cols || cv_ >= depth.rows || !map.inside.at<uint8_t>(cv_, cu)) {
     run.blocked = kOutside;
     return run;
@@ -75,8 +75,8 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
     const double s = side == 0 ? -kStep : kStep;
     bool edge = false;
     for (int i = 1; i <= steps; ++i) {
-      const int u = static_cast<int>(std::lround(c.x + i * s * dir.x));
-      const int v = static_cast<int>(std::lround(c.y + i * s * dir.y));
+      const int u = internal::RoundHalfAway(c.x + i * s * dir.x);
+      const int v = internal::RoundHalfAway(c.y + i * s * dir.y);
       if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;  // no edge in the image
       const double d = depth.at<float>(v, u);
       if (d > top + drop_m || !map.known.at<uint8_t>(v, u)) {
@@ -97,8 +97,8 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
     const double s = side == 0 ? -kStep : kStep;
     end[side] = {cu, cv_};
     for (int i = 1; i <= steps; ++i) {
-      const int u = static_cast<int>(std::lround(c.x + i * s * dir.x));
-      const int v = static_cast<int>(std::lround(c.y + i * s * dir.y));
+      const int u = internal::RoundHalfAway(c.x + i * s * dir.x);
+      const int v = internal::RoundHalfAway(c.y + i * s * dir.y);
       if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;
       if (depth.at<float>(v, u) > top + drop_m || !map.known.at<uint8_t>(v, u)) break;
       end[side] = {u, v};
@@ -125,6 +125,7 @@ struct Option {
   int position = 0;  // 0 = centroid, 1 + i = top i
   int offset = 0;    // 0, 1 = -offset, 2 = +offset
   double angle_deg = 0.0;
+  cv::Point2d dir;  // the closing direction in the image
   cv::Point2d center_m;
   double opening_m = 0.0;
   double top_m = 0.0;
@@ -381,6 +382,13 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const double margin = options.modifier.margin_m;
   const double need_extra = fixed > 0.0 ? 0.0 : margin;
   const double max_grip = options.reach.max_grip_depth_m;
+  // The tips: as deep as `limit` (the palm's and the fingers' limits) and the reach cap allow.
+  const auto deepest_tip = [&](double top, double limit) {
+    return max_grip > 0.0 ? std::min(limit, top + std::max(max_grip, po.min_grip_m)) : limit;
+  };
+  // The score without the cost term: higher objects and deeper tips first. Monotonic in the
+  // tips' depth, so the deepest tips allowed give a bound.
+  const auto pre_score = [&](double top, double tip) { return top - po.grip_weight * (tip - top); };
   int blocked[kNumBlocked] = {};
   int num_candidates = 0, clusters_with_grasp = 0, clusters_examined = 0;
   std::vector<Option> chosen;
@@ -392,7 +400,14 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
     const std::vector<cv::Point2d>& positions = group.positions;
     const double offset_px = po.offset_m * px_per_m;
     const int num_offsets = po.offset_m > 0.0 ? 3 : 1;
-    std::vector<Option> clear;
+    // First the object along every closing line (cheap), then the footprint checks (costly),
+    // best bound first: a candidate's score without the cost term is at least its bound (the
+    // score with the deepest tips the palm and the reach cap allow), so once max_evaluated clear
+    // candidates are better than a candidate's bound it cannot be among them, nor can any
+    // later one. The kept candidates are the same as when every one is checked; only the counts
+    // of what blocked the others are not taken, and they are reported only when no candidate of
+    // any group is clear.
+    std::vector<Option> walked;
     for (int pi = 0; pi < static_cast<int>(positions.size()); ++pi) {
       for (int a = 0; a < n; ++a) {
         const double angle = a * 180.0 / n;
@@ -426,61 +441,80 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
             ++blocked[kTooWide];
             continue;
           }
-          const double opening = fixed > 0.0 ? std::min(fixed, max_open) : extent + margin;
-          const cv::Point2d center = 0.5 * (run.lo_m + run.hi_m);
-          const GripperRects rects = MakeGripperRects(fo, center, dir, opening);
-          const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
-          // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
-          // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
-          // palm while another pixel of the cell, as close, lies inside (the property test finds
-          // such palms on tall neighbours' edges).
-          const double palm = MinDepthUnder(map, rects.palm, 0.0, top + fo.finger_length_m,
-                                            floor_needed - fo.finger_length_m + fo.palm_clearance_m,
-                                            false);
-          // The object's own pixels lie under the palm; a coarse cell may miss them at the edge.
-          const double palm_limit = std::min(palm, top) + fo.finger_length_m - fo.palm_clearance_m;
-          if (palm_limit < floor_needed) {
-            ++blocked[kPalm];
-            continue;
-          }
-          const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
-          const double stop = floor_needed + fo.finger_clearance_m;
-          double finger = MinDepthUnder(map, rects.finger[0], 0.0, far, stop, false);
-          if (finger >= stop) {
-            finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far, stop, false));
-          }
-          const double finger_limit = finger - fo.finger_clearance_m;
-          if (finger_limit < floor_needed) {
-            ++blocked[kFinger];
-            continue;
-          }
-          double tip = std::min(palm_limit, finger_limit);
-          if (max_grip > 0.0) tip = std::min(tip, top + std::max(max_grip, po.min_grip_m));
-          if (!input.avoid.empty() &&
-              InAvoidPlace(input.avoid, Eigen::Vector3d(center.x, center.y, tip))) {
-            ++blocked[kAvoided];
-            continue;
-          }
           Option o;
           o.region = gi;
           o.angle_index = a;
           o.position = pi;
           o.offset = oi;
           o.angle_deg = angle;
-          o.center_m = center;
-          o.opening_m = opening;
+          o.dir = dir;
+          o.center_m = 0.5 * (run.lo_m + run.hi_m);
+          o.opening_m = fixed > 0.0 ? std::min(fixed, max_open) : extent + margin;
           o.top_m = top;
-          o.tip_m = tip;
-          o.pre = top - po.grip_weight * (tip - top);
-          clear.push_back(o);
+          o.pre = pre_score(top, deepest_tip(top, top + fo.finger_length_m - fo.palm_clearance_m));
+          walked.push_back(o);
         }
       }
     }
+    std::sort(walked.begin(), walked.end(),
+              [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
+    // The best max_evaluated clear candidates so far, best first.
+    std::vector<Option> clear;
+    const auto beaten = [&](const Option& o) {
+      return static_cast<int>(clear.size()) >= po.max_evaluated &&
+             Before(clear.back(), o, &Option::pre);
+    };
+    for (Option& o : walked) {
+      if (beaten(o)) break;  // sorted by bound: so is every later one
+      const double top = o.top_m;
+      const cv::Point2d dir = o.dir;
+      const GripperRects rects = MakeGripperRects(fo, o.center_m, dir, o.opening_m);
+      const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
+      // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
+      // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
+      // palm while another pixel of the cell, as close, lies inside (the property test finds
+      // such palms on tall neighbours' edges).
+      const double palm = MinDepthUnder(map, rects.palm, 0.0, top + fo.finger_length_m,
+                                        floor_needed - fo.finger_length_m + fo.palm_clearance_m,
+                                        false);
+      // The object's own pixels lie under the palm; a coarse cell may miss them at the edge.
+      const double palm_limit = std::min(palm, top) + fo.finger_length_m - fo.palm_clearance_m;
+      if (palm_limit < floor_needed) {
+        ++blocked[kPalm];
+        continue;
+      }
+      // The bound again with the palm's limit: the fingers need not be checked when even the
+      // deepest tips the palm allows cannot make the candidate one of the best.
+      o.pre = pre_score(top, deepest_tip(top, palm_limit));
+      if (beaten(o)) continue;
+      const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
+      const double stop = floor_needed + fo.finger_clearance_m;
+      double finger = MinDepthUnder(map, rects.finger[0], 0.0, far, stop, false);
+      if (finger >= stop) {
+        finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far, stop, false));
+      }
+      const double finger_limit = finger - fo.finger_clearance_m;
+      if (finger_limit < floor_needed) {
+        ++blocked[kFinger];
+        continue;
+      }
+      o.tip_m = deepest_tip(top, std::min(palm_limit, finger_limit));
+      if (!input.avoid.empty() &&
+          InAvoidPlace(input.avoid, Eigen::Vector3d(o.center_m.x, o.center_m.y, o.tip_m))) {
+        ++blocked[kAvoided];
+        continue;
+      }
+      o.pre = pre_score(top, o.tip_m);
+      if (beaten(o)) continue;
+      clear.insert(std::upper_bound(clear.begin(), clear.end(), o,
+                                    [](const Option& a, const Option& b) {
+                                      return Before(a, b, &Option::pre);
+                                    }),
+                   o);
+      if (static_cast<int>(clear.size()) > po.max_evaluated) clear.pop_back();
+    }
     if (clear.empty()) continue;
     ++clusters_with_grasp;
-    std::sort(clear.begin(), clear.end(),
-              [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
-    if (static_cast<int>(clear.size()) > po.max_evaluated) clear.resize(po.max_evaluated);
     for (Option& o : clear) {
       // DBP's cost e on the profile through the centre, x_l at the object's depth.
       const cv::Point2d c_px(k.cx + fx * o.center_m.x / o.top_m, k.cy + k.fy * o.center_m.y / o.top_m);

@@ -1,6 +1,7 @@
 // Internal: the DBP+ stages that follow Plan()'s regions (dbp_plus.h).
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
@@ -9,6 +10,16 @@
 #include "dbp/planner.h"
 
 namespace dbp::internal {
+
+/// static_cast<int>(std::lround(x)), inline for |x| < 2^30 (the call to libm was a third of
+/// DBP+'s walks along the closing lines): x - trunc(x) is exact, so halves round away from zero
+/// as lround does.
+inline int RoundHalfAway(double x) {
+  if (!(std::abs(x) < 1073741824.0)) return static_cast<int>(std::lround(x));
+  const int t = static_cast<int>(x);
+  const double f = x - t;
+  return t + (f >= 0.5) - (f <= -0.5);
+}
 
 /// Grasp frame G in C: x_G along the closing direction `angle_deg` in the image plane, z_G = +z_C
 /// (the approach), y_G = z_G x x_G.

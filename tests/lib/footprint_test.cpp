@@ -18,6 +18,7 @@
 #include "dbp/json.h"
 #include "dbp/planner.h"
 #include "fixture.h"
+#include "../../lib/src/dbp_plus_internal.h"  // white-box: the walks' rounding
 
 namespace dbp {
 namespace {
@@ -461,6 +462,25 @@ TEST(ObstacleMap, PropertyEqualsThePixelByPixelDefinition) {
       EXPECT_EQ(got.yn, want.yn);
       if (::testing::Test::HasFailure()) return;
     }
+  }
+}
+
+// The walks' inline rounding equals std::lround: on halves (either sign), their neighbours one
+// ulp away, integers, random values and values too large for the fast path.
+TEST(RoundHalfAway, EqualsLround) {
+  std::mt19937_64 rng(test::TestSeed(5));
+  std::vector<double> xs = {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994,
+                            -0.49999999999999994, 1e9 + 0.5, -1e9 - 0.5, 1.5e9, -1.5e9};
+  for (int i = 0; i < 20000; ++i) {
+    const double half = static_cast<double>(static_cast<int>(rng() % 4000) - 2000) + 0.5;
+    xs.push_back(half);
+    xs.push_back(std::nextafter(half, 1e300));
+    xs.push_back(std::nextafter(half, -1e300));
+    xs.push_back(std::floor(half));
+    xs.push_back((test::Uniform01(rng) - 0.5) * 2000.0);
+  }
+  for (const double x : xs) {
+    EXPECT_EQ(internal::RoundHalfAway(x), static_cast<int>(std::lround(x))) << x;
   }
 }
 
