@@ -377,10 +377,13 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
   // arrays would touch new pages for every frame (most of this function's time).
   const std::size_t area = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
-  thread_local std::vector<float> depth, out_depth;
-  thread_local std::vector<int> stamp;
+  thread_local std::vector<float> depth_spare, out_depth_spare;
+  thread_local std::vector<int> stamp_spare;
   thread_local std::vector<int> queue;
-  depth.assign(area, kNan);
+  // Plain pointers into the spares: through the thread-local vectors themselves every access
+  // reloaded their data pointer.
+  depth_spare.assign(area, kNan);
+  float* const depth = depth_spare.data();
   for (std::size_t i = 0; i < candidates.pixels.size(); ++i) {
     const cv::Point& p = candidates.pixels[i];
     check(p);
@@ -402,14 +405,16 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
     top[label] = std::min(top[label], double(pixels.depth_m[i]));
     seeds[label].push_back(pixels.pixels[i].y * w + pixels.pixels[i].x);
   }
-  out_depth.assign(area, kNan);
+  out_depth_spare.assign(area, kNan);
+  float* const out_depth = out_depth_spare.data();
   for (std::size_t i = 0; i < n; ++i) {
     if (clusters.labels[i] == Clusters::kNoise) continue;
     const cv::Point& p = pixels.pixels[i];
     out_depth[static_cast<std::size_t>(p.y) * w + p.x] = pixels.depth_m[i];
   }
   // One flood fill per cluster; `stamp` marks the pixels this cluster's fill has visited.
-  stamp.assign(area, -1);
+  stamp_spare.assign(area, -1);
+  int* const stamp = stamp_spare.data();
   for (std::size_t c = 0; c < seeds.size(); ++c) {
     const double limit = top[c] + band_m;
     queue.clear();
@@ -418,36 +423,43 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
       stamp[idx] = int(c);
       queue.push_back(idx);
     }
+    const auto visit = [&](int j) {
+      if (stamp[j] == int(c)) return;
+      const float d = depth[j];
+      if (!(d <= limit)) return;  // not a candidate (NaN), or too deep
+      stamp[j] = int(c);
+      out_depth[j] = d;
+      queue.push_back(j);
+    };
     for (std::size_t q = 0; q < queue.size(); ++q) {
       const int idx = queue[q];
-      const int u = idx % w, v = idx / w;
-      const int nb[4][2] = {{u - 1, v}, {u + 1, v}, {u, v - 1}, {u, v + 1}};
-      for (const auto& p : nb) {
-        if (p[0] < 0 || p[1] < 0 || p[0] >= w || p[1] >= h) continue;
-        const int j = p[1] * w + p[0];
-        if (stamp[j] == int(c)) continue;
-        const float d = depth[j];
-        if (!(d <= limit)) continue;  // not a candidate (NaN), or too deep
-        stamp[j] = int(c);
-        out_depth[j] = d;
-        queue.push_back(j);
-      }
+      const int v = idx / w, u = idx - v * w;
+      if (u > 0) visit(idx - 1);
+      if (u + 1 < w) visit(idx + 1);
+      if (v > 0) visit(idx - w);
+      if (v + 1 < h) visit(idx + w);
     }
   }
   PixelSet out;
   out.width = w;
   out.height = h;
   out.num_valid = candidates.num_valid;
-  out.threshold_m = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < area; ++i) count += !std::isnan(out_depth[i]);
+  out.pixels.reserve(count);
+  out.depth_m.reserve(count);
+  float threshold = 0.0f;
   for (int v = 0; v < h; ++v) {
-    const float* row = out_depth.data() + static_cast<std::size_t>(v) * w;
+    const float* row = out_depth + static_cast<std::size_t>(v) * w;
     for (int u = 0; u < w; ++u) {
       if (std::isnan(row[u])) continue;
       out.pixels.emplace_back(u, v);
       out.depth_m.push_back(row[u]);
-      out.threshold_m = std::max(out.threshold_m, double(row[u]));
+      threshold = std::max(threshold, row[u]);
     }
   }
+  // The largest depth converted once: the running maximum of the converted depths.
+  out.threshold_m = threshold;
   return out;
 }
 
