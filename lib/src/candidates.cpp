@@ -301,12 +301,21 @@ void RegionOptions::Validate() const {
   }
 }
 
-PixelSet KeepClusterTops(const PixelSet& pixels, const Clusters& clusters, double band_m) {
+namespace {
+
+// Throws std::invalid_argument naming `who` unless band_m is finite and > 0.
+void CheckBand(const char* who, double band_m) {
   if (!(std::isfinite(band_m) && band_m > 0.0)) {
     std::ostringstream os;
-    os << "KeepClusterTops: band_m must be finite and > 0, got " << band_m;
+    os << who << ": band_m must be finite and > 0, got " << band_m;
     throw std::invalid_argument(os.str());
   }
+}
+
+}  // namespace
+
+PixelSet KeepClusterTops(const PixelSet& pixels, const Clusters& clusters, double band_m) {
+  CheckBand("KeepClusterTops", band_m);
   const std::size_t n = pixels.pixels.size();
   if (clusters.labels.size() != n || pixels.depth_m.size() != n) {
     std::ostringstream os;
@@ -344,25 +353,14 @@ PixelSet KeepClusterTops(const PixelSet& pixels, const Clusters& clusters, doubl
   return out;
 }
 
-PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
-                         const PixelSet& candidates, double band_m) {
-  if (!(std::isfinite(band_m) && band_m > 0.0)) {
-    std::ostringstream os;
-    os << "GrowClusterTops: band_m must be finite and > 0, got " << band_m;
-    throw std::invalid_argument(os.str());
-  }
+namespace {
+
+// GrowClusterTops after the checks of its sizes and band: `fill(depth)` writes the depth of
+// every candidate pixel into the row-major array `depth` (NaN elsewhere, already set) and
+// returns the number of valid pixels the output reports.
+template <class Fill>
+PixelSet GrowTops(const PixelSet& pixels, const Clusters& clusters, Fill fill, double band_m) {
   const std::size_t n = pixels.pixels.size();
-  if (clusters.labels.size() != n || pixels.depth_m.size() != n ||
-      candidates.depth_m.size() != candidates.pixels.size()) {
-    throw std::invalid_argument("GrowClusterTops: labels, depths and pixels do not match");
-  }
-  if (pixels.width != candidates.width || pixels.height != candidates.height ||
-      pixels.width <= 0 || pixels.height <= 0) {
-    std::ostringstream os;
-    os << "GrowClusterTops: pixels of a " << pixels.width << "x" << pixels.height
-       << " image, candidates of a " << candidates.width << "x" << candidates.height << " image";
-    throw std::invalid_argument(os.str());
-  }
   const int w = pixels.width, h = pixels.height;
   auto check = [&](const cv::Point& p) {
     if (p.x < 0 || p.y < 0 || p.x >= w || p.y >= h) {
@@ -384,11 +382,7 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
   // reloaded their data pointer.
   depth_spare.assign(area, kNan);
   float* const depth = depth_spare.data();
-  for (std::size_t i = 0; i < candidates.pixels.size(); ++i) {
-    const cv::Point& p = candidates.pixels[i];
-    check(p);
-    depth[static_cast<std::size_t>(p.y) * w + p.x] = candidates.depth_m[i];
-  }
+  const int num_valid = fill(depth, check);
   std::vector<double> top(static_cast<std::size_t>(std::max(0, clusters.num_clusters)),
                           std::numeric_limits<double>::infinity());
   std::vector<std::vector<int>> seeds(top.size());
@@ -443,7 +437,7 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
   PixelSet out;
   out.width = w;
   out.height = h;
-  out.num_valid = candidates.num_valid;
+  out.num_valid = num_valid;
   std::size_t count = 0;
   for (std::size_t i = 0; i < area; ++i) count += !std::isnan(out_depth[i]);
   out.pixels.reserve(count);
@@ -462,6 +456,80 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
   out.threshold_m = threshold;
   return out;
 }
+
+}  // namespace
+
+PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
+                         const PixelSet& candidates, double band_m) {
+  CheckBand("GrowClusterTops", band_m);
+  const std::size_t n = pixels.pixels.size();
+  if (clusters.labels.size() != n || pixels.depth_m.size() != n ||
+      candidates.depth_m.size() != candidates.pixels.size()) {
+    throw std::invalid_argument("GrowClusterTops: labels, depths and pixels do not match");
+  }
+  if (pixels.width != candidates.width || pixels.height != candidates.height ||
+      pixels.width <= 0 || pixels.height <= 0) {
+    std::ostringstream os;
+    os << "GrowClusterTops: pixels of a " << pixels.width << "x" << pixels.height
+       << " image, candidates of a " << candidates.width << "x" << candidates.height << " image";
+    throw std::invalid_argument(os.str());
+  }
+  return GrowTops(
+      pixels, clusters,
+      [&](float* depth, const auto& check) {
+        for (std::size_t i = 0; i < candidates.pixels.size(); ++i) {
+          const cv::Point& p = candidates.pixels[i];
+          check(p);
+          depth[static_cast<std::size_t>(p.y) * pixels.width + p.x] = candidates.depth_m[i];
+        }
+        return candidates.num_valid;
+      },
+      band_m);
+}
+
+namespace internal {
+
+PixelSet GrowClusterTopsOfImage(const PixelSet& pixels, const Clusters& clusters,
+                                const cv::Mat& depth_m, const Workspace& workspace,
+                                const cv::Mat& background_m, double tolerance_m, double band_m) {
+  CheckBand("GrowClusterTops", band_m);
+  const std::size_t n = pixels.pixels.size();
+  if (clusters.labels.size() != n || pixels.depth_m.size() != n) {
+    throw std::invalid_argument("GrowClusterTops: labels, depths and pixels do not match");
+  }
+  if (pixels.width != depth_m.cols || pixels.height != depth_m.rows || pixels.width <= 0 ||
+      pixels.height <= 0) {
+    std::ostringstream os;
+    os << "GrowClusterTops: pixels of a " << pixels.width << "x" << pixels.height
+       << " image, depth of a " << depth_m.cols << "x" << depth_m.rows << " image";
+    throw std::invalid_argument(os.str());
+  }
+  // FilterDepth's candidates (filter.h), every one of which it keeps at keep_fraction 1.
+  const cv::Rect roi = workspace.roi.value_or(cv::Rect(0, 0, depth_m.cols, depth_m.rows));
+  return GrowTops(
+      pixels, clusters,
+      [&](float* depth, const auto&) {
+        int count = 0;
+        for (int v = roi.y; v < roi.y + roi.height; ++v) {
+          const float* d = depth_m.ptr<float>(v);
+          const uint8_t* m = workspace.mask.empty() ? nullptr : workspace.mask.ptr<uint8_t>(v);
+          const float* b = background_m.empty() ? nullptr : background_m.ptr<float>(v);
+          float* out = depth + static_cast<std::size_t>(v) * depth_m.cols;
+          for (int u = roi.x; u < roi.x + roi.width; ++u) {
+            const bool candidate =
+                IsValidDepth(d[u]) && (m == nullptr || m[u] != 0) &&
+                (b == nullptr || !IsValidDepth(b[u]) ||
+                 static_cast<double>(d[u]) < static_cast<double>(b[u]) - tolerance_m);
+            if (candidate) out[u] = d[u];
+            count += candidate;
+          }
+        }
+        return count;
+      },
+      band_m);
+}
+
+}  // namespace internal
 
 void CandidateOptions::Validate() const {
   if (num_angles < 1 || num_angles > 3600) {

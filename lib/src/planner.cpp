@@ -198,11 +198,10 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
   if (options.regions.top_band_m > 0.0 && diag.clusters.num_clusters > 0) {
     // Each cluster becomes the top band of its object (RegionOptions): grow, cluster, cut,
     // cluster.
-    DepthFilterOptions all = options.filter;
-    all.keep_fraction = 1.0;
-    const PixelSet candidates = FilterDepth(depth_m, input.workspace, all, input.background_m);
     const double band = options.regions.top_band_m;
-    diag.kept = GrowClusterTops(diag.kept, diag.clusters, candidates, band);
+    diag.kept = internal::GrowClusterTopsOfImage(diag.kept, diag.clusters, depth_m, input.workspace,
+                                                 input.background_m,
+                                                 options.filter.background_tolerance_m, band);
     diag.clusters = Cluster(diag.kept.pixels, width, height, options.dbscan);
     diag.kept = KeepClusterTops(diag.kept, diag.clusters, band);
     diag.clusters = Cluster(diag.kept.pixels, width, height, options.dbscan);

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "fixture.h"
+#include "../../lib/src/candidates_internal.h"  // white-box: the planner's top band
 #include "../../lib/src/select.h"  // white-box: the median selection
 
 namespace dbp {
@@ -405,6 +406,80 @@ TEST(GrowClusterTopsTest, RejectsMismatchedImages) {
       InvalidArgumentMessage([&] { GrowClusterTops(s.pixels, s.clusters, other, 0.1); }),
       "11x8"));
   EXPECT_THROW(GrowClusterTops(s.pixels, s.clusters, s.pixels, -1.0), std::invalid_argument);
+}
+
+// The planner's top band grows over the candidates of the depth image itself
+// (internal::GrowClusterTopsOfImage); it must equal GrowClusterTops over FilterDepth's pixel set
+// at keep_fraction 1, on random piles with holes, NaN, inf and negative readings, ROIs, masks
+// and backgrounds.
+TEST(GrowClusterTopsTest, OfTheImageEqualsOverTheFilteredPixels) {
+  std::mt19937_64 rng(test::TestSeed(23));
+  const auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * test::Uniform01(rng); };
+  const auto integer = [&](int lo, int hi) { return lo + static_cast<int>(rng() % (hi - lo + 1)); };
+  const float kBad[] = {0.0f, std::nanf(""), std::numeric_limits<float>::infinity(), -0.5f};
+  const int iterations = test::TestIterations(60);
+  int grown = 0;
+  for (int it = 0; it < iterations; ++it) {
+    const int w = integer(8, 120), h = integer(8, 90);
+    cv::Mat depth(h, w, CV_32FC1, cv::Scalar(0.8));
+    for (int b = integer(1, 12); b > 0; --b) {
+      const cv::Rect box = cv::Rect(integer(0, w - 1), integer(0, h - 1), integer(2, 40),
+                                    integer(2, 40)) & cv::Rect(0, 0, w, h);
+      depth(box).setTo(cv::Scalar(uniform(0.5, 0.78)));
+    }
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        float& d = depth.at<float>(v, u);
+        d += static_cast<float>(uniform(-0.004, 0.004));
+        if (test::Uniform01(rng) < 0.05) d = kBad[rng() % 4];
+      }
+    }
+    Workspace ws;
+    if (it % 3 != 0) {
+      const int x = integer(0, w - 2), y = integer(0, h - 2);
+      ws.roi = cv::Rect(x, y, integer(1, w - x), integer(1, h - y));
+    }
+    if (it % 2 == 1) {
+      ws.mask = cv::Mat(h, w, CV_8UC1);
+      for (int v = 0; v < h; ++v) {
+        for (int u = 0; u < w; ++u) ws.mask.at<uint8_t>(v, u) = rng() % 6 ? 1 : 0;
+      }
+    }
+    cv::Mat background;
+    if (it % 4 >= 2) {
+      background = cv::Mat(h, w, CV_32FC1);
+      for (int v = 0; v < h; ++v) {
+        for (int u = 0; u < w; ++u) {
+          background.at<float>(v, u) =
+              test::Uniform01(rng) < 0.1 ? kBad[rng() % 4] : static_cast<float>(uniform(0.6, 0.82));
+        }
+      }
+    }
+    DepthFilterOptions filter;
+    filter.keep_fraction = uniform(0.05, 0.3);
+    filter.background_tolerance_m = uniform(0.001, 0.05);
+    PixelSet kept = FilterDepth(depth, ws, filter, background);
+    if (kept.pixels.empty()) continue;
+    DbscanOptions dbscan;
+    dbscan.min_samples = 3;
+    const Clusters clusters = Cluster(kept.pixels, w, h, dbscan);
+    DepthFilterOptions all = filter;
+    all.keep_fraction = 1.0;
+    const double band = uniform(0.005, 0.2);
+    const PixelSet want =
+        GrowClusterTops(kept, clusters, FilterDepth(depth, ws, all, background), band);
+    const PixelSet got = internal::GrowClusterTopsOfImage(kept, clusters, depth, ws, background,
+                                                          filter.background_tolerance_m, band);
+    SCOPED_TRACE("iteration " + std::to_string(it));
+    EXPECT_EQ(got.pixels, want.pixels);
+    EXPECT_EQ(got.depth_m, want.depth_m);
+    EXPECT_EQ(got.num_valid, want.num_valid);
+    EXPECT_EQ(got.threshold_m, want.threshold_m);
+    EXPECT_EQ(got.width, want.width);
+    EXPECT_EQ(got.height, want.height);
+    grown += want.pixels.size() > kept.pixels.size();
+  }
+  EXPECT_GT(grown, iterations / 2);  // most piles grow: the comparison is not vacuous
 }
 
 TEST(KthSmallestTest, MatchesNthElement) {
