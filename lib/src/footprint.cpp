@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "isa.h"
 #include "reuse.h"
 
 namespace dbp {
@@ -194,6 +195,192 @@ void LabelRuns(const Runs& runs, bool diagonal, std::vector<int>& root) {
   for (int i = 0; i < runs.size(); ++i) root[i] = root[root[i]];
 }
 
+// std::min and std::max without the references, which the loops below would not vectorise with.
+DBP_ALWAYS_INLINE float Min(float a, float b) { return b < a ? b : a; }
+DBP_ALWAYS_INLINE float Max(float a, float b) { return a < b ? b : a; }
+DBP_ALWAYS_INLINE double Min(double a, double b) { return b < a ? b : a; }
+DBP_ALWAYS_INLINE double Max(double a, double b) { return a < b ? b : a; }
+
+// Per column of the image, over the rows of the current cell (c_*) and block (the others).
+struct Columns {
+  std::vector<float> c_min, c_lat, o_min, o_max, l_lo, l_hi;
+  std::vector<int> c_row;
+  std::vector<double> y_lo, y_hi;
+  void Resize(int width) {
+    for (std::vector<float>* a : {&c_min, &c_lat, &o_min, &o_max, &l_lo, &l_hi}) a->resize(width);
+    c_row.resize(width);
+    y_lo.resize(width);
+    y_hi.resize(width);
+  }
+};
+
+// The row loops of MapRowsBody, as functions of their own: with their restrict-qualified
+// arguments they vectorise, inside the body they did not.
+DBP_ALWAYS_INLINE void RowImages(const float* __restrict in, const uint8_t* __restrict ok,
+                                 const uint8_t* __restrict inside, int width, float rim,
+                                 float* __restrict out, float* __restrict lateral,
+                                 uint8_t* __restrict known) {
+  for (int u = 0; u < width; ++u) {
+    const float d = in[u];
+    out[u] = inside[u] ? d : Min(d, rim);
+    lateral[u] = d;
+    known[u] = ok[u] & inside[u];
+  }
+}
+
+DBP_ALWAYS_INLINE void RowCells(const float* __restrict out, const float* __restrict lateral,
+                                int width, int v, float* __restrict c_min,
+                                float* __restrict c_lat, int* __restrict c_row) {
+  for (int u = 0; u < width; ++u) {
+    const bool closer = out[u] < c_min[u];
+    c_min[u] = closer ? out[u] : c_min[u];
+    c_lat[u] = closer ? lateral[u] : c_lat[u];
+    c_row[u] = closer ? v : c_row[u];
+  }
+}
+
+DBP_ALWAYS_INLINE void RowBlocks(const float* __restrict out, const float* __restrict lateral,
+                                 int width, double yn, float* __restrict o_min,
+                                 float* __restrict o_max, float* __restrict l_lo,
+                                 float* __restrict l_hi, double* __restrict y_lo,
+                                 double* __restrict y_hi) {
+  for (int u = 0; u < width; ++u) {
+    o_min[u] = Min(o_min[u], out[u]);
+    o_max[u] = Max(o_max[u], out[u]);
+    l_lo[u] = Min(l_lo[u], lateral[u]);
+    l_hi[u] = Max(l_hi[u], lateral[u]);
+    const double y = yn * lateral[u];
+    y_lo[u] = Min(y_lo[u], y);
+    y_hi[u] = Max(y_hi[u], y);
+  }
+}
+
+// The map's images, coarse cells and blocks from the readings (`valid` after the speckles), the
+// holes' runs and their fill, one row at a time. Per row only elementwise loops run (they
+// vectorise); each cell and block is settled from its columns once its last row is done.
+//
+// - Cells: the closest pixel, the first in raster order among equals: per column the closest
+//   value and the first row that has it, then per cell the closest column value, the first row
+//   and then the first column among equals.
+// - Blocks: per column the extremes of the obstacle depth and of the lateral depth, and of the
+//   products yn[v] * lateral; the products xn[u] * lateral are formed from each column's extreme
+//   lateral depths at the end, since a correctly rounded product is monotonic in each factor
+//   (the same doubles as per pixel).
+// Compiled for each instruction set (isa.h): only comparisons, selects and plain products, no
+// product is added to anything, so no width and no fused multiply-add can round differently.
+DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes,
+                                   const std::vector<int>& root,
+                                   const std::vector<float>& hole_fill, float rim,
+                                   ObstacleMap& map, Columns& col) {
+  constexpr int kC = ObstacleMap::kCell;
+  constexpr int kB = ObstacleMap::kBlock;
+  constexpr float kFloatInf = std::numeric_limits<float>::infinity();
+  const int width = depth_m.cols, height = depth_m.rows;
+  const int cw = map.coarse_m.cols, bw = map.block_min_m.cols;
+  float* __restrict c_min = col.c_min.data();
+  float* __restrict c_lat = col.c_lat.data();
+  int* __restrict c_row = col.c_row.data();
+  float* __restrict o_min = col.o_min.data();
+  float* __restrict o_max = col.o_max.data();
+  float* __restrict l_lo = col.l_lo.data();
+  float* __restrict l_hi = col.l_hi.data();
+  double* __restrict y_lo = col.y_lo.data();
+  double* __restrict y_hi = col.y_hi.data();
+  float lo = kFloatInf, hi = 0.0f, lat_hi = 0.0f;
+  for (int v = 0; v < height; ++v) {
+    const float* __restrict in = depth_m.ptr<float>(v);
+    const uint8_t* __restrict ok = valid.ptr<uint8_t>(v);
+    const uint8_t* __restrict inside = map.inside.ptr<uint8_t>(v);
+    float* __restrict out = map.depth_m.ptr<float>(v);
+    float* __restrict lateral = map.lateral_m.ptr<float>(v);
+    uint8_t* __restrict known = map.known.ptr<uint8_t>(v);
+    RowImages(in, ok, inside, width, rim, out, lateral, known);
+    if (!hole_fill.empty()) {
+      // The obstacle of a pixel without a reading stands where its ray crosses its depth.
+      for (int i = holes.row_first[v]; i < holes.row_first[v + 1]; ++i) {
+        const float f = hole_fill[root[i]];
+        for (int u = holes.begin[i]; u < holes.end[i]; ++u) out[u] = lateral[u] = f;
+        map.num_no_reading += holes.end[i] - holes.begin[i];
+      }
+    }
+    // A cell's or block's first row starts its columns afresh.
+    if (v % kC == 0) {
+      std::fill(c_min, c_min + width, kFloatInf);
+    }
+    RowCells(out, lateral, width, v, c_min, c_lat, c_row);
+    if (v % kB == 0) {
+      std::fill(o_min, o_min + width, kFloatInf);
+      std::fill(o_max, o_max + width, 0.0f);
+      std::fill(l_lo, l_lo + width, kFloatInf);
+      std::fill(l_hi, l_hi + width, 0.0f);
+      std::fill(y_lo, y_lo + width, kInf);
+      std::fill(y_hi, y_hi + width, -kInf);
+    }
+    RowBlocks(out, lateral, width, map.yn[v], o_min, o_max, l_lo, l_hi, y_lo, y_hi);
+    if (v % kC == kC - 1 || v == height - 1) {
+      float* coarse = map.coarse_m.ptr<float>(v / kC);
+      cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / kC);
+      float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / kC);
+      for (int c = 0; c < cw; ++c) {
+        int best = c * kC;
+        for (int u = best + 1; u < std::min(width, (c + 1) * kC); ++u) {
+          const bool first = c_min[u] < c_min[best] ||
+                             (c_min[u] == c_min[best] && c_row[u] < c_row[best]);
+          best = first ? u : best;
+        }
+        coarse[c] = c_min[best];
+        coarse_px[c] = cv::Vec2i(best, c_row[best]);
+        coarse_lat[c] = c_lat[best];
+      }
+    }
+    if (v % kB == kB - 1 || v == height - 1) {
+      float* bmin = map.block_min_m.ptr<float>(v / kB);
+      cv::Vec4d* box = map.block_box_m.ptr<cv::Vec4d>(v / kB);
+      for (int b = 0; b < bw; ++b) {
+        float m = kFloatInf;
+        double x0 = kInf, x1 = -kInf, y0 = kInf, y1 = -kInf;
+        for (int u = b * kB; u < std::min(width, (b + 1) * kB); ++u) {
+          m = Min(m, o_min[u]);
+          hi = Max(hi, o_max[u]);
+          lat_hi = Max(lat_hi, l_hi[u]);
+          const double xn = map.xn[u];
+          x0 = Min(x0, xn * (xn >= 0.0 ? l_lo[u] : l_hi[u]));
+          x1 = Max(x1, xn * (xn >= 0.0 ? l_hi[u] : l_lo[u]));
+          y0 = Min(y0, y_lo[u]);
+          y1 = Max(y1, y_hi[u]);
+        }
+        bmin[b] = m;
+        box[b] = cv::Vec4d(x0, x1, y0, y1);
+        lo = Min(lo, m);
+      }
+    }
+  }
+  map.min_depth_m = lo;
+  map.max_depth_m = hi;
+  map.max_lateral_m = lat_hi;
+}
+
+void MapRows(const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes,
+             const std::vector<int>& root, const std::vector<float>& hole_fill, float rim,
+             ObstacleMap& map, Columns& col) {
+  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+}
+
+#if DBP_HAVE_X86_KERNELS
+__attribute__((target("avx2"))) void MapRowsAvx2(const cv::Mat& depth_m, const cv::Mat& valid,
+                                                 const Runs& holes, const std::vector<int>& root,
+                                                 const std::vector<float>& hole_fill, float rim,
+                                                 ObstacleMap& map, Columns& col) {
+  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+}
+
+__attribute__((target("avx512f"))) void MapRowsAvx512(
+    const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes, const std::vector<int>& root,
+    const std::vector<float>& hole_fill, float rim, ObstacleMap& map, Columns& col) {
+  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+}
+#endif
+
 }  // namespace
 
 ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics,
@@ -344,10 +531,6 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
     }
   }
 
-  // The map's images, the coarse cells and the blocks, in one pass over the rows. A block's
-  // lateral box is the extremes of the products xn[u] * lateral and yn[v] * lateral over its
-  // pixels; since a correctly rounded product is monotonic in each factor, the extremes are
-  // those of each column's (row's) smallest and largest lateral depth, the same doubles.
   map.depth_m = ReusableMat(spare_depth, height, width, CV_32FC1);
   map.known = ReusableMat(spare_known, height, width, CV_8UC1);
   map.lateral_m = ReusableMat(spare_lateral, height, width, CV_32FC1);
@@ -364,112 +547,20 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   map.yn.resize(height);
   for (int u = 0; u < width; ++u) map.xn[u] = (u - intrinsics.cx) / intrinsics.fx;
   for (int v = 0; v < height; ++v) map.yn[v] = (v - intrinsics.cy) / intrinsics.fy;
-  constexpr float kFloatInf = std::numeric_limits<float>::infinity();
-  std::vector<float> col_min(width), col_lo(width), col_hi(width);
-  float lat_hi = 0.0f;
-  float lo = kFloatInf, hi = 0.0f;
-  for (int v = 0; v < height; ++v) {
-    const float* in = depth_m.ptr<float>(v);
-    const uint8_t* ok = valid.ptr<uint8_t>(v);
-    const uint8_t* inside = map.inside.ptr<uint8_t>(v);
-    float* out = map.depth_m.ptr<float>(v);
-    uint8_t* known = map.known.ptr<uint8_t>(v);
-    float* lateral = map.lateral_m.ptr<float>(v);
-    for (int u = 0; u < width; ++u) {
-      const float d = in[u];
-      out[u] = inside[u] ? d : std::min(d, rim);
-      lateral[u] = d;
-      known[u] = ok[u] & inside[u];
-    }
-    if (!hole_fill.empty()) {
-      // The obstacle of a pixel without a reading stands where its ray crosses its depth.
-      for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
-        const float f = hole_fill[root[i]];
-        for (int u = runs.begin[i]; u < runs.end[i]; ++u) out[u] = lateral[u] = f;
-        map.num_no_reading += runs.end[i] - runs.begin[i];
-      }
-    }
-    for (int u = 0; u < width; ++u) {
-      lo = std::min(lo, out[u]);
-      hi = std::max(hi, out[u]);
-      lat_hi = std::max(lat_hi, lateral[u]);
-    }
-    // Coarse cells: the closest pixel, the first in raster order among equals.
-    if (v % kC == 0) {
-      float* coarse = map.coarse_m.ptr<float>(v / kC);
-      cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / kC);
-      for (int c = 0; c < cw; ++c) {
-        coarse[c] = kFloatInf;
-        coarse_px[c] = cv::Vec2i(0, 0);
-      }
-    }
-    float* coarse = map.coarse_m.ptr<float>(v / kC);
-    cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / kC);
-    float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / kC);
-    // Selects instead of branches: on noisy depths each comparison goes either way.
-    for (int c = 0; c < cw; ++c) {
-      const int u_end = std::min(width, (c + 1) * kC);
-      int best = c * kC;
-      float m = out[best];
-      for (int u = best + 1; u < u_end; ++u) {
-        const bool closer = out[u] < m;
-        m = closer ? out[u] : m;
-        best = closer ? u : best;
-      }
-      const bool closer = m < coarse[c];
-      coarse[c] = closer ? m : coarse[c];
-      coarse_px[c][0] = closer ? best : coarse_px[c][0];
-      coarse_px[c][1] = closer ? v : coarse_px[c][1];
-      coarse_lat[c] = closer ? lateral[best] : coarse_lat[c];
-    }
-    // Blocks: the smallest obstacle depth of each column and the extremes of each column's lateral
-    // depth over the block's rows; the rows' products as they come.
-    const int bv = v / kB;
-    float* bmin = map.block_min_m.ptr<float>(bv);
-    cv::Vec4d* box = map.block_box_m.ptr<cv::Vec4d>(bv);
-    if (v % kB == 0) {
-      std::copy(out, out + width, col_min.begin());
-      std::copy(lateral, lateral + width, col_lo.begin());
-      std::copy(lateral, lateral + width, col_hi.begin());
-      for (int b = 0; b < bw; ++b) box[b] = cv::Vec4d(kInf, -kInf, kInf, -kInf);
-    } else {
-      for (int u = 0; u < width; ++u) {
-        col_min[u] = std::min(col_min[u], out[u]);
-        col_lo[u] = std::min(col_lo[u], lateral[u]);
-        col_hi[u] = std::max(col_hi[u], lateral[u]);
-      }
-    }
-    const double yn = map.yn[v];
-    for (int b = 0; b < bw; ++b) {
-      const int u_end = std::min(width, (b + 1) * kB);
-      float l_lo = lateral[b * kB], l_hi = l_lo;
-      for (int u = b * kB + 1; u < u_end; ++u) {
-        l_lo = std::min(l_lo, lateral[u]);
-        l_hi = std::max(l_hi, lateral[u]);
-      }
-      const double y_lo = yn * (yn >= 0.0 ? l_lo : l_hi), y_hi = yn * (yn >= 0.0 ? l_hi : l_lo);
-      cv::Vec4d& bb = box[b];
-      bb[2] = std::min(bb[2], y_lo);
-      bb[3] = std::max(bb[3], y_hi);
-    }
-    if (v % kB == kB - 1 || v == height - 1) {
-      for (int b = 0; b < bw; ++b) {
-        const int u_end = std::min(width, (b + 1) * kB);
-        float m = kFloatInf;
-        cv::Vec4d& bb = box[b];
-        for (int u = b * kB; u < u_end; ++u) {
-          m = std::min(m, col_min[u]);
-          const double xn = map.xn[u];
-          bb[0] = std::min(bb[0], xn * (xn >= 0.0 ? col_lo[u] : col_hi[u]));
-          bb[1] = std::max(bb[1], xn * (xn >= 0.0 ? col_hi[u] : col_lo[u]));
-        }
-        bmin[b] = m;
-      }
-    }
+  thread_local Columns columns;
+  columns.Resize(width);
+  switch (internal::BestIsa()) {
+#if DBP_HAVE_X86_KERNELS
+    case internal::Isa::kAvx512:
+      MapRowsAvx512(depth_m, valid, runs, root, hole_fill, rim, map, columns);
+      break;
+    case internal::Isa::kAvx2:
+      MapRowsAvx2(depth_m, valid, runs, root, hole_fill, rim, map, columns);
+      break;
+#endif
+    default:
+      MapRows(depth_m, valid, runs, root, hole_fill, rim, map, columns);
   }
-  map.min_depth_m = lo;
-  map.max_depth_m = hi;
-  map.max_lateral_m = lat_hi;
   return map;
 }
 

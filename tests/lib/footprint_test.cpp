@@ -19,6 +19,7 @@
 #include "dbp/planner.h"
 #include "fixture.h"
 #include "../../lib/src/dbp_plus_internal.h"  // white-box: the walks' rounding
+#include "../../lib/src/isa.h"  // white-box: choose the obstacle map's kernel
 
 namespace dbp {
 namespace {
@@ -440,9 +441,15 @@ TEST(ObstacleMap, PropertyEqualsThePixelByPixelDefinition) {
     FootprintOptions o;
     o.rim_depth_m = uniform(0.2, 1.0);
     const ObstacleMap want = ReferenceMap(depth, k, ws, o, static_cast<float>(o.rim_depth_m));
-    // Twice: the second map reuses the first one's buffers once it is dropped.
-    for (int pass = 0; pass < 2; ++pass) {
+    // In every instruction set the row kernel is compiled for; twice in the first, where the
+    // second map reuses the first one's buffers once it is dropped.
+    for (int pass = 0; pass < 4; ++pass) {
+      const internal::Isa isa = pass < 2 ? internal::Isa::kBaseline
+                                         : pass == 2 ? internal::Isa::kAvx2 : internal::Isa::kAvx512;
+      if (!internal::IsaSupported(isa)) continue;
+      internal::IsaOverride().store(static_cast<int>(isa));
       const ObstacleMap got = MakeObstacleMap(depth, k, ws, o);
+      internal::IsaOverride().store(-1);
       SCOPED_TRACE("iteration " + std::to_string(it) + ", pass " + std::to_string(pass) + ", " +
                    std::to_string(w) + "x" + std::to_string(h));
       EXPECT_TRUE(SameBytes(got.inside, want.inside));
