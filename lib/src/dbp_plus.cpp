@@ -70,16 +70,32 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
   }
   constexpr double kStep = 0.5;
   const int steps = static_cast<int>(std::ceil(max_px / kStep)) + 1;
+  // The pixels each side's walk read, in order, up to its edge; consecutive steps that round to
+  // the same pixel read it once (it passes the test again and changes nothing).
+  struct Pixel {
+    int u, v;
+    float d;
+    bool known;
+  };
+  thread_local std::vector<Pixel> path[2];
   cv::Point end[2] = {{cu, cv_}, {cu, cv_}};
   for (int side = 0; side < 2; ++side) {
     const double s = side == 0 ? -kStep : kStep;
     bool edge = false;
+    path[side].clear();
+    int last_u = cu, last_v = cv_;
     for (int i = 1; i <= steps; ++i) {
       const int u = internal::RoundHalfAway(c.x + i * s * dir.x);
       const int v = internal::RoundHalfAway(c.y + i * s * dir.y);
+      if (u == last_u && v == last_v && i > 1) continue;
+      last_u = u;
+      last_v = v;
       if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;  // no edge in the image
-      const double d = depth.at<float>(v, u);
-      if (d > top + drop_m || !map.known.at<uint8_t>(v, u)) {
+      const float df = depth.ptr<float>(v)[u];
+      const bool known = map.known.ptr<uint8_t>(v)[u] != 0;
+      path[side].push_back({u, v, df, known});
+      const double d = df;
+      if (d > top + drop_m || !known) {
         edge = true;
         break;
       }
@@ -92,16 +108,12 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
     }
   }
   // The top may have risen along the way (a slope, a streak of flying pixels): the run ends at
-  // the last pixel within drop of the final top.
+  // the last pixel within drop of the final top, which is no farther than the walk's edge.
   for (int side = 0; side < 2; ++side) {
-    const double s = side == 0 ? -kStep : kStep;
     end[side] = {cu, cv_};
-    for (int i = 1; i <= steps; ++i) {
-      const int u = internal::RoundHalfAway(c.x + i * s * dir.x);
-      const int v = internal::RoundHalfAway(c.y + i * s * dir.y);
-      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;
-      if (depth.at<float>(v, u) > top + drop_m || !map.known.at<uint8_t>(v, u)) break;
-      end[side] = {u, v};
+    for (const Pixel& p : path[side]) {
+      if (p.d > top + drop_m || !p.known) break;
+      end[side] = {p.u, p.v};
     }
   }
   if (depth.at<float>(cv_, cu) > top + drop_m) {

@@ -627,8 +627,15 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
   // Full resolution, a block of kBlock x kBlock pixels at a time: a block whose closest pixel is
   // out of the range or no closer than the best so far, or whose points' lateral box lies outside
   // the rectangle, is skipped; one whose box lies inside it and whose pixels are all in range
-  // gives its minimum at once. Only blocks across the rectangle's edges are read pixel by pixel.
-  // The margin keeps both shortcuts on the safe side of the per-pixel test's rounding.
+  // gives its minimum at once. Only blocks across the rectangle's edges are read pixel by pixel,
+  // after the others. The margin keeps both shortcuts on the safe side of the per-pixel test's
+  // rounding.
+  struct EdgeBlock {
+    float min_m;
+    int by, bx;
+  };
+  thread_local std::vector<EdgeBlock> edges;
+  edges.clear();
   constexpr double kMargin = 1e-9;
   constexpr int kB = ObstacleMap::kBlock;
   const double ext_x = std::abs(a.x) * ha + std::abs(n.x) * hc;
@@ -667,10 +674,19 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
         if (best < stop_below_m) return best;
         continue;
       }
-      if (scan(std::max(iu0, bx * kB), std::min(iu1, bx * kB + kB - 1), std::max(iv0, by * kB),
-               std::min(iv1, by * kB + kB - 1))) {
-        return best;
-      }
+      edges.push_back({m, by, bx});
+    }
+  }
+  // The blocks across the edges, closest first: once the best so far is no farther than a
+  // block's closest pixel, that block and every later one are skipped.
+  std::sort(edges.begin(), edges.end(), [](const EdgeBlock& x, const EdgeBlock& y) {
+    return x.min_m != y.min_m ? x.min_m < y.min_m : x.by != y.by ? x.by < y.by : x.bx < y.bx;
+  });
+  for (const EdgeBlock& e : edges) {
+    if (!(e.min_m < fbest)) break;
+    if (scan(std::max(iu0, e.bx * kB), std::min(iu1, e.bx * kB + kB - 1),
+             std::max(iv0, e.by * kB), std::min(iv1, e.by * kB + kB - 1))) {
+      return best;
     }
   }
   return best;
