@@ -301,24 +301,30 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
   const int cw = (width + kCell - 1) / kCell, ch = (height + kCell - 1) / kCell;
   std::vector<cv::Point> best(static_cast<std::size_t>(cw) * ch, cv::Point(-1, -1));
   std::vector<float> depth(best.size(), std::numeric_limits<float>::infinity());
-  // Selects instead of branches: on noisy depths each comparison goes either way.
-  for (int v = 0; v < height; ++v) {
-    const float* d = map.depth_m.ptr<float>(v);
-    const uint8_t* known = map.known.ptr<uint8_t>(v);
-    float* cell_depth = depth.data() + static_cast<std::size_t>(v / kCell) * cw;
-    cv::Point* cell_best = best.data() + static_cast<std::size_t>(v / kCell) * cw;
-    for (int c = 0; c < cw; ++c) {
-      float m = cell_depth[c];
-      int x = -1;
-      for (int u = c * kCell; u < std::min(width, (c + 1) * kCell); ++u) {
-        const bool closer = (known[u] != 0) & (d[u] < m);
-        m = closer ? d[u] : m;
-        x = closer ? u : x;
+  if (map.coarse_known_m.rows == ch && map.coarse_known_m.cols == cw &&
+      map.coarse_known_px.size() == map.coarse_known_m.size()) {
+    // MakeObstacleMap's cells of the known pixels.
+    for (int cy = 0; cy < ch; ++cy) {
+      const float* d = map.coarse_known_m.ptr<float>(cy);
+      const cv::Vec2i* px = map.coarse_known_px.ptr<cv::Vec2i>(cy);
+      for (int cx = 0; cx < cw; ++cx) {
+        const std::size_t c = static_cast<std::size_t>(cy) * cw + cx;
+        depth[c] = d[cx];
+        best[c] = {px[cx][0], px[cx][1]};
       }
-      cell_depth[c] = m;
-      const bool found = x >= 0;
-      cell_best[c].x = found ? x : cell_best[c].x;
-      cell_best[c].y = found ? v : cell_best[c].y;
+    }
+  } else {
+    for (int v = 0; v < height; ++v) {
+      const float* d = map.depth_m.ptr<float>(v);
+      const uint8_t* known = map.known.ptr<uint8_t>(v);
+      for (int u = 0; u < width; ++u) {
+        if (!known[u]) continue;
+        const std::size_t c = static_cast<std::size_t>(v / kCell) * cw + u / kCell;
+        if (d[u] < depth[c]) {
+          depth[c] = d[u];
+          best[c] = {u, v};
+        }
+      }
     }
   }
   const double fx = map.intrinsics.fx;

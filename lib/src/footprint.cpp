@@ -203,12 +203,15 @@ DBP_ALWAYS_INLINE double Max(double a, double b) { return a < b ? b : a; }
 
 // Per column of the image, over the rows of the current cell (c_*) and block (the others).
 struct Columns {
-  std::vector<float> c_min, c_lat, o_min, o_max, l_lo, l_hi;
-  std::vector<int> c_row;
+  std::vector<float> c_min, c_lat, k_min, o_min, o_max, l_lo, l_hi;
+  std::vector<int> c_row, k_row;
   std::vector<double> y_lo, y_hi;
   void Resize(int width) {
-    for (std::vector<float>* a : {&c_min, &c_lat, &o_min, &o_max, &l_lo, &l_hi}) a->resize(width);
+    for (std::vector<float>* a : {&c_min, &c_lat, &k_min, &o_min, &o_max, &l_lo, &l_hi}) {
+      a->resize(width);
+    }
     c_row.resize(width);
+    k_row.resize(width);
     y_lo.resize(width);
     y_hi.resize(width);
   }
@@ -237,6 +240,30 @@ DBP_ALWAYS_INLINE void RowCells(const float* __restrict out, const float* __rest
     c_lat[u] = closer ? lateral[u] : c_lat[u];
     c_row[u] = closer ? v : c_row[u];
   }
+}
+
+// RowCells over the known pixels only.
+DBP_ALWAYS_INLINE void RowKnownCells(const float* __restrict out, const uint8_t* __restrict known,
+                                     int width, int v, float* __restrict k_min,
+                                     int* __restrict k_row) {
+  for (int u = 0; u < width; ++u) {
+    const float d = known[u] ? out[u] : std::numeric_limits<float>::infinity();
+    const bool closer = d < k_min[u];
+    k_min[u] = closer ? d : k_min[u];
+    k_row[u] = closer ? v : k_row[u];
+  }
+}
+
+// The first closest pixel in raster order of the cell whose columns are [u0, u1): the closest
+// column value, then the first row, then the first column among equals.
+DBP_ALWAYS_INLINE int FirstClosestColumn(const float* c_min, const int* c_row, int u0, int u1) {
+  int best = u0;
+  for (int u = u0 + 1; u < u1; ++u) {
+    const bool first =
+        c_min[u] < c_min[best] || (c_min[u] == c_min[best] && c_row[u] < c_row[best]);
+    best = first ? u : best;
+  }
+  return best;
 }
 
 DBP_ALWAYS_INLINE void RowBlocks(const float* __restrict out, const float* __restrict lateral,
@@ -277,6 +304,8 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
   constexpr float kFloatInf = std::numeric_limits<float>::infinity();
   const int width = depth_m.cols, height = depth_m.rows;
   const int cw = map.coarse_m.cols, bw = map.block_min_m.cols;
+  float* __restrict k_min = col.k_min.data();
+  int* __restrict k_row = col.k_row.data();
   float* __restrict c_min = col.c_min.data();
   float* __restrict c_lat = col.c_lat.data();
   int* __restrict c_row = col.c_row.data();
@@ -306,8 +335,11 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
     // A cell's or block's first row starts its columns afresh.
     if (v % kC == 0) {
       std::fill(c_min, c_min + width, kFloatInf);
+      std::fill(k_min, k_min + width, kFloatInf);
+      std::fill(k_row, k_row + width, v);
     }
     RowCells(out, lateral, width, v, c_min, c_lat, c_row);
+    RowKnownCells(out, known, width, v, k_min, k_row);
     if (v % kB == 0) {
       std::fill(o_min, o_min + width, kFloatInf);
       std::fill(o_max, o_max + width, 0.0f);
@@ -321,16 +353,18 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
       float* coarse = map.coarse_m.ptr<float>(v / kC);
       cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / kC);
       float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / kC);
+      float* coarse_known = map.coarse_known_m.ptr<float>(v / kC);
+      cv::Vec2i* coarse_known_px = map.coarse_known_px.ptr<cv::Vec2i>(v / kC);
       for (int c = 0; c < cw; ++c) {
-        int best = c * kC;
-        for (int u = best + 1; u < std::min(width, (c + 1) * kC); ++u) {
-          const bool first = c_min[u] < c_min[best] ||
-                             (c_min[u] == c_min[best] && c_row[u] < c_row[best]);
-          best = first ? u : best;
-        }
+        const int u0 = c * kC, u1 = std::min(width, (c + 1) * kC);
+        const int best = FirstClosestColumn(c_min, c_row, u0, u1);
         coarse[c] = c_min[best];
         coarse_px[c] = cv::Vec2i(best, c_row[best]);
         coarse_lat[c] = c_lat[best];
+        const int k = FirstClosestColumn(k_min, k_row, u0, u1);
+        const bool any = k_min[k] < kFloatInf;
+        coarse_known[c] = k_min[k];
+        coarse_known_px[c] = any ? cv::Vec2i(k, k_row[k]) : cv::Vec2i(-1, -1);
       }
     }
     if (v % kB == kB - 1 || v == height - 1) {
@@ -414,7 +448,8 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   // has dropped the previous map (lib/src/reuse.h): fresh ones would touch new pages each frame.
   using internal::ReusableMat;
   thread_local cv::Mat spare_inside, spare_valid, spare_depth, spare_known, spare_lateral,
-      spare_coarse, spare_coarse_px, spare_coarse_lateral, spare_block_min, spare_block_box;
+      spare_coarse, spare_coarse_px, spare_coarse_lateral, spare_coarse_known,
+      spare_coarse_known_px, spare_block_min, spare_block_box;
   thread_local Runs runs;
   thread_local std::vector<int> root;
   map.inside = ReusableMat(spare_inside, height, width, CV_8UC1);
@@ -541,6 +576,8 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   map.coarse_m = ReusableMat(spare_coarse, ch, cw, CV_32FC1);
   map.coarse_px = ReusableMat(spare_coarse_px, ch, cw, CV_32SC2);
   map.coarse_lateral_m = ReusableMat(spare_coarse_lateral, ch, cw, CV_32FC1);
+  map.coarse_known_m = ReusableMat(spare_coarse_known, ch, cw, CV_32FC1);
+  map.coarse_known_px = ReusableMat(spare_coarse_known_px, ch, cw, CV_32SC2);
   map.block_min_m = ReusableMat(spare_block_min, bh, bw, CV_32FC1);
   map.block_box_m = ReusableMat(spare_block_box, bh, bw, CV_64FC4);
   map.xn.resize(width);

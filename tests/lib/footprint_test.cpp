@@ -2,6 +2,7 @@
 // images built here.
 #include "dbp/footprint.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstring>
@@ -347,6 +348,9 @@ ObstacleMap ReferenceMap(const cv::Mat& depth, const Intrinsics& k, const Worksp
                          cv::Scalar(std::numeric_limits<float>::infinity()));
   map.coarse_px = cv::Mat(map.coarse_m.size(), CV_32SC2, cv::Scalar(0, 0));
   map.coarse_lateral_m = cv::Mat(map.coarse_m.size(), CV_32FC1, cv::Scalar(0));
+  map.coarse_known_m =
+      cv::Mat(map.coarse_m.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  map.coarse_known_px = cv::Mat(map.coarse_m.size(), CV_32SC2, cv::Scalar(-1, -1));
   map.block_min_m = cv::Mat((h + kB - 1) / kB, (w + kB - 1) / kB, CV_32FC1,
                             cv::Scalar(std::numeric_limits<float>::infinity()));
   const double inf = std::numeric_limits<double>::infinity();
@@ -359,6 +363,10 @@ ObstacleMap ReferenceMap(const cv::Mat& depth, const Intrinsics& k, const Worksp
         map.coarse_m.at<float>(v / kC, u / kC) = d;
         map.coarse_px.at<cv::Vec2i>(v / kC, u / kC) = cv::Vec2i(u, v);
         map.coarse_lateral_m.at<float>(v / kC, u / kC) = l;
+      }
+      if (map.known.at<uint8_t>(v, u) && d < map.coarse_known_m.at<float>(v / kC, u / kC)) {
+        map.coarse_known_m.at<float>(v / kC, u / kC) = d;
+        map.coarse_known_px.at<cv::Vec2i>(v / kC, u / kC) = cv::Vec2i(u, v);
       }
       float& b = map.block_min_m.at<float>(v / kB, u / kB);
       b = std::min(b, d);
@@ -459,6 +467,8 @@ TEST(ObstacleMap, PropertyEqualsThePixelByPixelDefinition) {
       EXPECT_TRUE(SameBytes(got.coarse_m, want.coarse_m));
       EXPECT_TRUE(SameBytes(got.coarse_px, want.coarse_px));
       EXPECT_TRUE(SameBytes(got.coarse_lateral_m, want.coarse_lateral_m));
+      EXPECT_TRUE(SameBytes(got.coarse_known_m, want.coarse_known_m));
+      EXPECT_TRUE(SameBytes(got.coarse_known_px, want.coarse_known_px));
       EXPECT_TRUE(SameBytes(got.block_min_m, want.block_min_m));
       EXPECT_TRUE(SameBytes(got.block_box_m, want.block_box_m));
       EXPECT_EQ(got.min_depth_m, want.min_depth_m);
@@ -489,6 +499,78 @@ TEST(RoundHalfAway, EqualsLround) {
   for (const double x : xs) {
     EXPECT_EQ(internal::RoundHalfAway(x), static_cast<int>(std::lround(x))) << x;
   }
+}
+
+// FindSceneTops against its definition, cell by cell over every other cell: on random frames
+// with holes and workspaces, from the map's cells of known pixels and from the image itself
+// (a map without them).
+TEST(FindSceneTops, PropertyEqualsTheCellByCellDefinition) {
+  std::mt19937_64 rng(test::TestSeed(29));
+  const auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * test::Uniform01(rng); };
+  const int iterations = test::TestIterations(40);
+  int tops_found = 0;
+  for (int it = 0; it < iterations; ++it) {
+    const int w = 20 + static_cast<int>(rng() % 140), h = 20 + static_cast<int>(rng() % 100);
+    cv::Mat depth(h, w, CV_32FC1);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const double bump = 0.05 * std::sin(u * 0.2 + it) * std::cos(v * 0.15);
+        depth.at<float>(v, u) = test::Uniform01(rng) < 0.05
+                                    ? 0.0f
+                                    : static_cast<float>(0.7 + bump + uniform(-0.003, 0.003));
+      }
+    }
+    Workspace ws;
+    if (it % 2 == 1) ws.roi = cv::Rect(3, 2, w - 6, h - 5);
+    Intrinsics k = TestIntrinsics(w, h);
+    k.fx = uniform(100.0, 700.0);
+    FootprintOptions o;
+    o.rim_depth_m = 0.6;
+    const double radius_m = uniform(0.005, 0.04);
+    const int max_tops = 1 + static_cast<int>(rng() % 30);
+    ObstacleMap map = MakeObstacleMap(depth, k, ws, o);
+    // The definition: each cell's first closest known pixel; a cell is a top when no other
+    // cell's pixel within fx * radius / depth of it is closer, or as close and earlier.
+    constexpr int kC = ObstacleMap::kCell;
+    const int cw = (w + kC - 1) / kC, ch = (h + kC - 1) / kC;
+    std::vector<cv::Point> point(cw * ch, cv::Point(-1, -1));
+    std::vector<float> closest(cw * ch, std::numeric_limits<float>::infinity());
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const int c = (v / kC) * cw + u / kC;
+        if (map.known.at<uint8_t>(v, u) && map.depth_m.at<float>(v, u) < closest[c]) {
+          closest[c] = map.depth_m.at<float>(v, u);
+          point[c] = {u, v};
+        }
+      }
+    }
+    std::vector<int> want;
+    for (int i = 0; i < cw * ch; ++i) {
+      if (point[i].x < 0) continue;
+      const double r = k.fx * radius_m / closest[i];
+      bool top = true;
+      for (int j = 0; j < cw * ch && top; ++j) {
+        if (j == i || point[j].x < 0) continue;
+        const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
+        const bool first = closest[j] < closest[i] || (closest[j] == closest[i] && j < i);
+        top = !(du * du + dv * dv <= r * r && first);
+      }
+      if (top) want.push_back(i);
+    }
+    std::sort(want.begin(), want.end(), [&](int a, int b) {
+      return closest[a] != closest[b] ? closest[a] < closest[b] : a < b;
+    });
+    if (static_cast<int>(want.size()) > max_tops) want.resize(max_tops);
+    std::vector<cv::Point> want_px;
+    for (const int i : want) want_px.push_back(point[i]);
+    tops_found += !want_px.empty();
+    SCOPED_TRACE("iteration " + std::to_string(it));
+    EXPECT_EQ(FindSceneTops(map, radius_m, max_tops), want_px);
+    map.coarse_known_m.release();
+    map.coarse_known_px.release();
+    EXPECT_EQ(FindSceneTops(map, radius_m, max_tops), want_px);
+  }
+  EXPECT_EQ(tops_found, iterations);
 }
 
 TEST(MinDepthUnder, UsesThePerspectiveOfTheIntrinsics) {

@@ -89,6 +89,11 @@ struct ObstacleMap {
   cv::Mat coarse_m;
   cv::Mat coarse_px;
   cv::Mat coarse_lateral_m;
+  /// The same cells over the known pixels only (readings inside the workspace): the depth of
+  /// each cell's closest known pixel (CV_32FC1, +inf where it has none) and the pixel (CV_32SC2,
+  /// (u, v), (-1, -1) where none), the first in raster order among equals (FindSceneTops).
+  cv::Mat coarse_known_m;
+  cv::Mat coarse_known_px;
   /// Side of the blocks [px] that let MinDepthUnder skip or settle whole blocks of pixels.
   static constexpr int kBlock = 8;
   /// ceil(width / kBlock) x ceil(height / kBlock) blocks: the minimum of depth_m over each block
