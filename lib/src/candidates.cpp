@@ -440,19 +440,22 @@ PixelSet GrowTops(const PixelSet& pixels, const Clusters& clusters, Fill fill, d
   out.num_valid = num_valid;
   std::size_t count = 0;
   for (std::size_t i = 0; i < area; ++i) count += !std::isnan(out_depth[i]);
-  out.pixels.reserve(count);
-  out.depth_m.reserve(count);
-  float threshold = 0.0f;
+  out.pixels.resize(count);
+  out.depth_m.resize(count);
+  cv::Point* const px = out.pixels.data();
+  float* const pd = out.depth_m.data();
+  std::size_t k = 0;
   for (int v = 0; v < h; ++v) {
     const float* row = out_depth + static_cast<std::size_t>(v) * w;
     for (int u = 0; u < w; ++u) {
       if (std::isnan(row[u])) continue;
-      out.pixels.emplace_back(u, v);
-      out.depth_m.push_back(row[u]);
-      threshold = std::max(threshold, row[u]);
+      px[k] = cv::Point(u, v);
+      pd[k++] = row[u];
     }
   }
   // The largest depth converted once: the running maximum of the converted depths.
+  float threshold = 0.0f;
+  for (std::size_t i = 0; i < count; ++i) threshold = std::max(threshold, pd[i]);
   out.threshold_m = threshold;
   return out;
 }
@@ -517,10 +520,10 @@ PixelSet GrowClusterTopsOfImage(const PixelSet& pixels, const Clusters& clusters
           float* out = depth + static_cast<std::size_t>(v) * depth_m.cols;
           for (int u = roi.x; u < roi.x + roi.width; ++u) {
             const bool candidate =
-                IsValidDepth(d[u]) && (m == nullptr || m[u] != 0) &&
+                IsValidDepth(d[u]) & (m == nullptr || m[u] != 0) &
                 (b == nullptr || !IsValidDepth(b[u]) ||
                  static_cast<double>(d[u]) < static_cast<double>(b[u]) - tolerance_m);
-            if (candidate) out[u] = d[u];
+            out[u] = candidate ? d[u] : out[u];
             count += candidate;
           }
         }
