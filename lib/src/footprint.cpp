@@ -203,11 +203,11 @@ DBP_ALWAYS_INLINE double Max(double a, double b) { return a < b ? b : a; }
 
 // Per column of the image, over the rows of the current cell (c_*) and block (the others).
 struct Columns {
-  std::vector<float> c_min, c_lat, k_min, o_min, o_max, l_lo, l_hi;
+  std::vector<float> c_min, c_lat, k_min, o_min, o_max, l_lo, l_hi, r_hi;
   std::vector<int> c_row, k_row;
   std::vector<double> y_lo, y_hi;
   void Resize(int width) {
-    for (std::vector<float>* a : {&c_min, &c_lat, &k_min, &o_min, &o_max, &l_lo, &l_hi}) {
+    for (std::vector<float>* a : {&c_min, &c_lat, &k_min, &o_min, &o_max, &l_lo, &l_hi, &r_hi}) {
       a->resize(width);
     }
     c_row.resize(width);
@@ -269,13 +269,14 @@ DBP_ALWAYS_INLINE int FirstClosestColumn(const float* c_min, const int* c_row, i
 DBP_ALWAYS_INLINE void RowBlocks(const float* __restrict out, const float* __restrict lateral,
                                  int width, double yn, float* __restrict o_min,
                                  float* __restrict o_max, float* __restrict l_lo,
-                                 float* __restrict l_hi, double* __restrict y_lo,
-                                 double* __restrict y_hi) {
+                                 float* __restrict l_hi, float* __restrict r_hi,
+                                 double* __restrict y_lo, double* __restrict y_hi) {
   for (int u = 0; u < width; ++u) {
     o_min[u] = Min(o_min[u], out[u]);
     o_max[u] = Max(o_max[u], out[u]);
     l_lo[u] = Min(l_lo[u], lateral[u]);
     l_hi[u] = Max(l_hi[u], lateral[u]);
+    r_hi[u] = Max(r_hi[u], lateral[u] > out[u] ? lateral[u] : 0.0f);
     const double y = yn * lateral[u];
     y_lo[u] = Min(y_lo[u], y);
     y_hi[u] = Max(y_hi[u], y);
@@ -313,9 +314,10 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
   float* __restrict o_max = col.o_max.data();
   float* __restrict l_lo = col.l_lo.data();
   float* __restrict l_hi = col.l_hi.data();
+  float* __restrict r_hi = col.r_hi.data();
   double* __restrict y_lo = col.y_lo.data();
   double* __restrict y_hi = col.y_hi.data();
-  float lo = kFloatInf, hi = 0.0f, lat_hi = 0.0f;
+  float lo = kFloatInf, hi = 0.0f, lat_hi = 0.0f, raised_hi = 0.0f;
   for (int v = 0; v < height; ++v) {
     const float* __restrict in = depth_m.ptr<float>(v);
     const uint8_t* __restrict ok = valid.ptr<uint8_t>(v);
@@ -345,10 +347,11 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
       std::fill(o_max, o_max + width, 0.0f);
       std::fill(l_lo, l_lo + width, kFloatInf);
       std::fill(l_hi, l_hi + width, 0.0f);
+      std::fill(r_hi, r_hi + width, 0.0f);
       std::fill(y_lo, y_lo + width, kInf);
       std::fill(y_hi, y_hi + width, -kInf);
     }
-    RowBlocks(out, lateral, width, map.yn[v], o_min, o_max, l_lo, l_hi, y_lo, y_hi);
+    RowBlocks(out, lateral, width, map.yn[v], o_min, o_max, l_lo, l_hi, r_hi, y_lo, y_hi);
     if (v % kC == kC - 1 || v == height - 1) {
       float* coarse = map.coarse_m.ptr<float>(v / kC);
       cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / kC);
@@ -377,6 +380,7 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
           m = Min(m, o_min[u]);
           hi = Max(hi, o_max[u]);
           lat_hi = Max(lat_hi, l_hi[u]);
+          raised_hi = Max(raised_hi, r_hi[u]);
           const double xn = map.xn[u];
           x0 = Min(x0, xn * (xn >= 0.0 ? l_lo[u] : l_hi[u]));
           x1 = Max(x1, xn * (xn >= 0.0 ? l_hi[u] : l_lo[u]));
@@ -392,6 +396,7 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
   map.min_depth_m = lo;
   map.max_depth_m = hi;
   map.max_lateral_m = lat_hi;
+  map.max_raised_lateral_m = raised_hi;
 }
 
 void MapRows(const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes,
@@ -613,8 +618,11 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
   // The pixels that can see a point of the rectangle at a depth in [near, far]: the bounding box
   // of its corners projected at both depths (the projection scales about the principal point).
   double u0 = kInf, u1 = -kInf, v0 = kInf, v1 = -kInf;
-  // A pixel's point lies laterally at its lateral depth, which is at least its obstacle depth.
-  for (const double d : {near_m, std::max(far_m, map.max_lateral_m)}) {
+  // A pixel's point lies laterally at its lateral depth, which is its obstacle depth, or more
+  // for the raised pixels (a wall outside the workspace seen deeper than the rim).
+  const double lateral_far =
+      std::min(map.max_lateral_m, std::max(far_m, map.max_raised_lateral_m));
+  for (const double d : {near_m, lateral_far}) {
     for (const double sa : {-1.0, 1.0}) {
       for (const double sc : {-1.0, 1.0}) {
         const cv::Point2d p = rect.center_m + sa * ha * a + sc * hc * n;

@@ -356,6 +356,7 @@ ObstacleMap ReferenceMap(const cv::Mat& depth, const Intrinsics& k, const Worksp
   const double inf = std::numeric_limits<double>::infinity();
   map.block_box_m = cv::Mat(map.block_min_m.size(), CV_64FC4, cv::Scalar(inf, -inf, inf, -inf));
   map.min_depth_m = inf;
+  map.max_raised_lateral_m = 0.0;
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
       const float d = map.depth_m.at<float>(v, u), l = map.lateral_m.at<float>(v, u);
@@ -377,6 +378,7 @@ ObstacleMap ReferenceMap(const cv::Mat& depth, const Intrinsics& k, const Worksp
       map.min_depth_m = std::min(map.min_depth_m, static_cast<double>(d));
       map.max_depth_m = std::max(map.max_depth_m, static_cast<double>(d));
       map.max_lateral_m = std::max(map.max_lateral_m, static_cast<double>(l));
+      if (l > d) map.max_raised_lateral_m = std::max(map.max_raised_lateral_m, double(l));
     }
   }
   return map;
@@ -474,6 +476,7 @@ TEST(ObstacleMap, PropertyEqualsThePixelByPixelDefinition) {
       EXPECT_EQ(got.min_depth_m, want.min_depth_m);
       EXPECT_EQ(got.max_depth_m, want.max_depth_m);
       EXPECT_EQ(got.max_lateral_m, want.max_lateral_m);
+      EXPECT_EQ(got.max_raised_lateral_m, want.max_raised_lateral_m);
       EXPECT_EQ(got.num_no_reading, want.num_no_reading);
       EXPECT_EQ(got.xn, want.xn);
       EXPECT_EQ(got.yn, want.yn);

@@ -18,6 +18,7 @@
 // deepest reading on its border.
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -108,6 +109,11 @@ struct ObstacleMap {
   double min_depth_m = 0.0;
   double max_depth_m = 0.0;
   double max_lateral_m = 0.0;
+  /// The largest lateral_m of the pixels whose lateral_m exceeds their depth_m (walls outside the
+  /// workspace deeper than the rim) [m], 0 if there is none; +inf (not known) in a map not made
+  /// by MakeObstacleMap. MinDepthUnder projects its rectangle no deeper than this and the depth
+  /// range it reads.
+  double max_raised_lateral_m = std::numeric_limits<double>::infinity();
   /// (u - cx) / fx for every column u, (v - cy) / fy for every row v.
   std::vector<double> xn, yn;
   Intrinsics intrinsics;
