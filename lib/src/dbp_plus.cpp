@@ -40,18 +40,42 @@ struct Run {
   cv::Point2d lo_m, hi_m;           // lateral positions of the run's two end pixels
 };
 
-Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_px,
-             double drop_m) {
-  Run run;
+// A closing line's pixels, read once for the walks with every drop (WalkLine): from the centre
+// outwards on each side, consecutive steps that round to the same pixel read once (the pixel
+// passes the test again and changes nothing).
+struct Line {
+  struct Pixel {
+    int u, v;
+    float d;
+    bool known;
+  };
+  int blocked = -1;   // kOutside or kNoObject: the centre itself rules the line out
+  int cu = 0, cv = 0;  // the centre pixel
+  double top = kInf;  // the closest known pixel about the centre
+  std::vector<Pixel> path[2];
+};
+
+// Reads the pixels of the line through `c` along `dir` that a walk with a drop of at most
+// `max_drop_m` can reach: on each side up to and including the first pixel that is not known or
+// lies more than max_drop_m below the closest of the centre's and that side's pixels before it,
+// else up to the image's border or max_px. A walk's top is never above that closest pixel, so
+// every walk with a smaller drop stops within what is read.
+void ReadLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_px,
+              double max_drop_m, Line& line) {
   const cv::Mat& depth = map.depth_m;
+  line.blocked = -1;
+  line.path[0].clear();
+  line.path[1].clear();
   const int cu = internal::RoundHalfAway(c.x), cv_ = internal::RoundHalfAway(c.y);
+  line.cu = cu;
+  line.cv = cv_;
   if (cu < 0 || cv_ < 0 || cu >= depth.cols || cv_ >= depth.rows || !map.inside.at<uint8_t>(cv_, cu)) {
-    run.blocked = kOutside;
-    return run;
+    line.blocked = kOutside;
+    return;
   }
   if (!map.known.at<uint8_t>(cv_, cu)) {
-    run.blocked = kNoObject;
-    return run;
+    line.blocked = kNoObject;
+    return;
   }
   // The object is made of readings inside the workspace: an obstacle the map put where the image
   // has none (no reading, outside the workspace) is never part of it, and ends its run.
@@ -64,25 +88,12 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
       }
     }
   }
-  if (depth.at<float>(cv_, cu) > top + drop_m) {
-    run.blocked = kNoObject;
-    return run;
-  }
+  line.top = top;
   constexpr double kStep = 0.5;
   const int steps = static_cast<int>(std::ceil(max_px / kStep)) + 1;
-  // The pixels each side's walk read, in order, up to its edge; consecutive steps that round to
-  // the same pixel read it once (it passes the test again and changes nothing).
-  struct Pixel {
-    int u, v;
-    float d;
-    bool known;
-  };
-  thread_local std::vector<Pixel> path[2];
-  cv::Point end[2] = {{cu, cv_}, {cu, cv_}};
   for (int side = 0; side < 2; ++side) {
     const double s = side == 0 ? -kStep : kStep;
-    bool edge = false;
-    path[side].clear();
+    double side_top = top;
     int last_u = cu, last_v = cv_;
     for (int i = 1; i <= steps; ++i) {
       const int u = internal::RoundHalfAway(c.x + i * s * dir.x);
@@ -90,17 +101,42 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
       if (u == last_u && v == last_v && i > 1) continue;
       last_u = u;
       last_v = v;
-      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;  // no edge in the image
-      const float df = depth.ptr<float>(v)[u];
+      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;
+      const float d = depth.ptr<float>(v)[u];
       const bool known = map.known.ptr<uint8_t>(v)[u] != 0;
-      path[side].push_back({u, v, df, known});
-      const double d = df;
-      if (d > top + drop_m || !known) {
+      line.path[side].push_back({u, v, d, known});
+      if (d > side_top + max_drop_m || !known) break;
+      side_top = std::min(side_top, static_cast<double>(d));
+    }
+  }
+}
+
+// The object along the line read by ReadLine: from the centre, both ways, the run of pixels
+// within drop_m (at most ReadLine's max_drop_m) of the run's top; the first pixel deeper than
+// that or not known ends it, and no such pixel (the image's border or the stroke) means too wide.
+Run WalkLine(const ObstacleMap& map, const Line& line, double drop_m) {
+  Run run;
+  if (line.blocked >= 0) {
+    run.blocked = line.blocked;
+    return run;
+  }
+  const cv::Mat& depth = map.depth_m;
+  const int cu = line.cu, cv_ = line.cv;
+  double top = line.top;
+  if (depth.at<float>(cv_, cu) > top + drop_m) {
+    run.blocked = kNoObject;
+    return run;
+  }
+  cv::Point end[2] = {{cu, cv_}, {cu, cv_}};
+  for (int side = 0; side < 2; ++side) {
+    bool edge = false;
+    for (const Line::Pixel& p : line.path[side]) {
+      if (p.d > top + drop_m || !p.known) {
         edge = true;
         break;
       }
-      top = std::min(top, d);
-      end[side] = {u, v};
+      top = std::min(top, static_cast<double>(p.d));
+      end[side] = {p.u, p.v};
     }
     if (!edge) {
       run.blocked = kTooWide;
@@ -111,7 +147,7 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
   // the last pixel within drop of the final top, which is no farther than the walk's edge.
   for (int side = 0; side < 2; ++side) {
     end[side] = {cu, cv_};
-    for (const Pixel& p : path[side]) {
+    for (const Line::Pixel& p : line.path[side]) {
       if (p.d > top + drop_m || !p.known) break;
       end[side] = {p.u, p.v};
     }
@@ -426,6 +462,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
     // of what blocked the others are not taken, and they are reported only when no candidate of
     // any group is clear.
     std::vector<Option> walked;
+    thread_local Line line;
     for (int pi = 0; pi < static_cast<int>(positions.size()); ++pi) {
       for (int a = 0; a < n; ++a) {
         const double angle = a * 180.0 / n;
@@ -439,11 +476,12 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
           // The object's edges where the surface lies twice edge_drop below its top (the fingers
           // then straddle its bulge down to there); a low object on a floor has no such edge
           // within the stroke, and gets the edges at edge_drop.
-          Run run = WalkLine(map, c, dir, max_open * px_per_m + 2.0, 2.0 * po.edge_drop_m);
+          ReadLine(map, c, dir, max_open * px_per_m + 2.0, 2.0 * po.edge_drop_m, line);
+          Run run = WalkLine(map, line, 2.0 * po.edge_drop_m);
           if (run.blocked == kTooWide ||
               (run.blocked < 0 &&
                std::abs((run.hi_m - run.lo_m).dot(dir)) + run.top_m / fx + need_extra > max_open)) {
-            run = WalkLine(map, c, dir, max_open * px_per_m + 2.0, po.edge_drop_m);
+            run = WalkLine(map, line, po.edge_drop_m);
           }
           if (run.blocked >= 0) {
             ++blocked[run.blocked];
