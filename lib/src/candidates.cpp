@@ -518,6 +518,15 @@ PixelSet GrowClusterTopsOfImage(const PixelSet& pixels, const Clusters& clusters
           const uint8_t* m = workspace.mask.empty() ? nullptr : workspace.mask.ptr<uint8_t>(v);
           const float* b = background_m.empty() ? nullptr : background_m.ptr<float>(v);
           float* out = depth + static_cast<std::size_t>(v) * depth_m.cols;
+          if (m == nullptr && b == nullptr) {  // the common case, without a branch per pixel
+            for (int u = roi.x; u < roi.x + roi.width; ++u) {
+              const bool candidate =
+                  (d[u] > 0.0f) & (d[u] < std::numeric_limits<float>::infinity());
+              out[u] = candidate ? d[u] : out[u];
+              count += candidate;
+            }
+            continue;
+          }
           for (int u = roi.x; u < roi.x + roi.width; ++u) {
             const bool candidate =
                 IsValidDepth(d[u]) & (m == nullptr || m[u] != 0) &
