@@ -10,6 +10,7 @@
 
 #include "isa.h"
 #include "reuse.h"
+#include "select.h"
 
 namespace dbp {
 namespace {
@@ -68,12 +69,13 @@ void FootprintOptions::Validate() const {
 
 namespace {
 
-// The p-th quantile (p in [0, 1]) of `values`, reordering them; NaN when empty.
-float Quantile(std::vector<float>& values, double p) {
+// The p-th quantile (p in [0, 1]) of `values` (valid depths), the element std::nth_element would
+// select, by the radix selection of select.h; NaN when empty.
+float Quantile(const std::vector<float>& values, double p) {
   if (values.empty()) return std::numeric_limits<float>::quiet_NaN();
   const std::size_t k = std::min(values.size() - 1, static_cast<std::size_t>(p * values.size()));
-  std::nth_element(values.begin(), values.begin() + k, values.end());
-  return values[k];
+  thread_local std::vector<uint32_t> keys, hist;
+  return internal::KthSmallestPositive(values.data(), values.size(), k, keys, hist);
 }
 
 // The quantiles of the rim estimate: of the empty container, its highest part (5 % leaves out
