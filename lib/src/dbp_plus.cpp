@@ -211,8 +211,9 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
       const double radius = radius_px(i);
       const int r = static_cast<int>(std::ceil(radius / cell));
       // Whether the cells within `reach` of this one hold a point within the radius that comes
-      // first. The adjacent cells are tried before the whole disc: on noisy depths one of them
-      // usually rules the cell out, and the answer does not depend on the order.
+      // first. The adjacent cells and the next ring are tried before the whole disc: on noisy
+      // depths one of them usually rules the cell out, and the answer does not depend on the
+      // order.
       const auto beaten = [&](int reach) {
         for (int dy = -reach; dy <= reach; ++dy) {
           const int y = cy + dy;
@@ -228,7 +229,7 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
         }
         return false;
       };
-      if (!beaten(std::min(r, 1)) && !beaten(r)) found.push_back(i);
+      if (!beaten(std::min(r, 1)) && !beaten(std::min(r, 2)) && !beaten(r)) found.push_back(i);
     }
   }
   std::sort(found.begin(), found.end(), before);
