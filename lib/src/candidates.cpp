@@ -301,12 +301,21 @@ void RegionOptions::Validate() const {
   }
 }
 
-PixelSet KeepClusterTops(const PixelSet& pixels, const Clusters& clusters, double band_m) {
+namespace {
+
+// Throws std::invalid_argument naming `who` unless band_m is finite and > 0.
+void CheckBand(const char* who, double band_m) {
   if (!(std::isfinite(band_m) && band_m > 0.0)) {
     std::ostringstream os;
-    os << "KeepClusterTops: band_m must be finite and > 0, got " << band_m;
+    os << who << ": band_m must be finite and > 0, got " << band_m;
     throw std::invalid_argument(os.str());
   }
+}
+
+}  // namespace
+
+PixelSet KeepClusterTops(const PixelSet& pixels, const Clusters& clusters, double band_m) {
+  CheckBand("KeepClusterTops", band_m);
   const std::size_t n = pixels.pixels.size();
   if (clusters.labels.size() != n || pixels.depth_m.size() != n) {
     std::ostringstream os;
@@ -344,25 +353,14 @@ PixelSet KeepClusterTops(const PixelSet& pixels, const Clusters& clusters, doubl
   return out;
 }
 
-PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
-                         const PixelSet& candidates, double band_m) {
-  if (!(std::isfinite(band_m) && band_m > 0.0)) {
-    std::ostringstream os;
-    os << "GrowClusterTops: band_m must be finite and > 0, got " << band_m;
-    throw std::invalid_argument(os.str());
-  }
+namespace {
+
+// GrowClusterTops after the checks of its sizes and band: `fill(depth)` writes the depth of
+// every candidate pixel into the row-major array `depth` (NaN elsewhere, already set) and
+// returns the number of valid pixels the output reports.
+template <class Fill>
+PixelSet GrowTops(const PixelSet& pixels, const Clusters& clusters, Fill fill, double band_m) {
   const std::size_t n = pixels.pixels.size();
-  if (clusters.labels.size() != n || pixels.depth_m.size() != n ||
-      candidates.depth_m.size() != candidates.pixels.size()) {
-    throw std::invalid_argument("GrowClusterTops: labels, depths and pixels do not match");
-  }
-  if (pixels.width != candidates.width || pixels.height != candidates.height ||
-      pixels.width <= 0 || pixels.height <= 0) {
-    std::ostringstream os;
-    os << "GrowClusterTops: pixels of a " << pixels.width << "x" << pixels.height
-       << " image, candidates of a " << candidates.width << "x" << candidates.height << " image";
-    throw std::invalid_argument(os.str());
-  }
   const int w = pixels.width, h = pixels.height;
   auto check = [&](const cv::Point& p) {
     if (p.x < 0 || p.y < 0 || p.x >= w || p.y >= h) {
@@ -377,15 +375,14 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
   // arrays would touch new pages for every frame (most of this function's time).
   const std::size_t area = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
-  thread_local std::vector<float> depth, out_depth;
-  thread_local std::vector<int> stamp;
+  thread_local std::vector<float> depth_spare, out_depth_spare;
+  thread_local std::vector<int> stamp_spare;
   thread_local std::vector<int> queue;
-  depth.assign(area, kNan);
-  for (std::size_t i = 0; i < candidates.pixels.size(); ++i) {
-    const cv::Point& p = candidates.pixels[i];
-    check(p);
-    depth[static_cast<std::size_t>(p.y) * w + p.x] = candidates.depth_m[i];
-  }
+  // Plain pointers into the spares: through the thread-local vectors themselves every access
+  // reloaded their data pointer.
+  depth_spare.assign(area, kNan);
+  float* const depth = depth_spare.data();
+  const int num_valid = fill(depth, check);
   std::vector<double> top(static_cast<std::size_t>(std::max(0, clusters.num_clusters)),
                           std::numeric_limits<double>::infinity());
   std::vector<std::vector<int>> seeds(top.size());
@@ -402,14 +399,16 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
     top[label] = std::min(top[label], double(pixels.depth_m[i]));
     seeds[label].push_back(pixels.pixels[i].y * w + pixels.pixels[i].x);
   }
-  out_depth.assign(area, kNan);
+  out_depth_spare.assign(area, kNan);
+  float* const out_depth = out_depth_spare.data();
   for (std::size_t i = 0; i < n; ++i) {
     if (clusters.labels[i] == Clusters::kNoise) continue;
     const cv::Point& p = pixels.pixels[i];
     out_depth[static_cast<std::size_t>(p.y) * w + p.x] = pixels.depth_m[i];
   }
   // One flood fill per cluster; `stamp` marks the pixels this cluster's fill has visited.
-  stamp.assign(area, -1);
+  stamp_spare.assign(area, -1);
+  int* const stamp = stamp_spare.data();
   for (std::size_t c = 0; c < seeds.size(); ++c) {
     const double limit = top[c] + band_m;
     queue.clear();
@@ -418,38 +417,131 @@ PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
       stamp[idx] = int(c);
       queue.push_back(idx);
     }
+    const auto visit = [&](int j) {
+      if (stamp[j] == int(c)) return;
+      const float d = depth[j];
+      if (!(d <= limit)) return;  // not a candidate (NaN), or too deep
+      stamp[j] = int(c);
+      out_depth[j] = d;
+      queue.push_back(j);
+    };
     for (std::size_t q = 0; q < queue.size(); ++q) {
       const int idx = queue[q];
-      const int u = idx % w, v = idx / w;
-      const int nb[4][2] = {{u - 1, v}, {u + 1, v}, {u, v - 1}, {u, v + 1}};
-      for (const auto& p : nb) {
-        if (p[0] < 0 || p[1] < 0 || p[0] >= w || p[1] >= h) continue;
-        const int j = p[1] * w + p[0];
-        if (stamp[j] == int(c)) continue;
-        const float d = depth[j];
-        if (!(d <= limit)) continue;  // not a candidate (NaN), or too deep
-        stamp[j] = int(c);
-        out_depth[j] = d;
-        queue.push_back(j);
-      }
+      const int v = idx / w, u = idx - v * w;
+      if (u > 0) visit(idx - 1);
+      if (u + 1 < w) visit(idx + 1);
+      if (v > 0) visit(idx - w);
+      if (v + 1 < h) visit(idx + w);
     }
   }
   PixelSet out;
   out.width = w;
   out.height = h;
-  out.num_valid = candidates.num_valid;
-  out.threshold_m = 0.0;
+  out.num_valid = num_valid;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < area; ++i) count += !std::isnan(out_depth[i]);
+  out.pixels.resize(count);
+  out.depth_m.resize(count);
+  cv::Point* const px = out.pixels.data();
+  float* const pd = out.depth_m.data();
+  std::size_t k = 0;
   for (int v = 0; v < h; ++v) {
-    const float* row = out_depth.data() + static_cast<std::size_t>(v) * w;
+    const float* row = out_depth + static_cast<std::size_t>(v) * w;
     for (int u = 0; u < w; ++u) {
       if (std::isnan(row[u])) continue;
-      out.pixels.emplace_back(u, v);
-      out.depth_m.push_back(row[u]);
-      out.threshold_m = std::max(out.threshold_m, double(row[u]));
+      px[k] = cv::Point(u, v);
+      pd[k++] = row[u];
     }
   }
+  // The largest depth converted once: the running maximum of the converted depths.
+  float threshold = 0.0f;
+  for (std::size_t i = 0; i < count; ++i) threshold = std::max(threshold, pd[i]);
+  out.threshold_m = threshold;
   return out;
 }
+
+}  // namespace
+
+PixelSet GrowClusterTops(const PixelSet& pixels, const Clusters& clusters,
+                         const PixelSet& candidates, double band_m) {
+  CheckBand("GrowClusterTops", band_m);
+  const std::size_t n = pixels.pixels.size();
+  if (clusters.labels.size() != n || pixels.depth_m.size() != n ||
+      candidates.depth_m.size() != candidates.pixels.size()) {
+    throw std::invalid_argument("GrowClusterTops: labels, depths and pixels do not match");
+  }
+  if (pixels.width != candidates.width || pixels.height != candidates.height ||
+      pixels.width <= 0 || pixels.height <= 0) {
+    std::ostringstream os;
+    os << "GrowClusterTops: pixels of a " << pixels.width << "x" << pixels.height
+       << " image, candidates of a " << candidates.width << "x" << candidates.height << " image";
+    throw std::invalid_argument(os.str());
+  }
+  return GrowTops(
+      pixels, clusters,
+      [&](float* depth, const auto& check) {
+        for (std::size_t i = 0; i < candidates.pixels.size(); ++i) {
+          const cv::Point& p = candidates.pixels[i];
+          check(p);
+          depth[static_cast<std::size_t>(p.y) * pixels.width + p.x] = candidates.depth_m[i];
+        }
+        return candidates.num_valid;
+      },
+      band_m);
+}
+
+namespace internal {
+
+PixelSet GrowClusterTopsOfImage(const PixelSet& pixels, const Clusters& clusters,
+                                const cv::Mat& depth_m, const Workspace& workspace,
+                                const cv::Mat& background_m, double tolerance_m, double band_m) {
+  CheckBand("GrowClusterTops", band_m);
+  const std::size_t n = pixels.pixels.size();
+  if (clusters.labels.size() != n || pixels.depth_m.size() != n) {
+    throw std::invalid_argument("GrowClusterTops: labels, depths and pixels do not match");
+  }
+  if (pixels.width != depth_m.cols || pixels.height != depth_m.rows || pixels.width <= 0 ||
+      pixels.height <= 0) {
+    std::ostringstream os;
+    os << "GrowClusterTops: pixels of a " << pixels.width << "x" << pixels.height
+       << " image, depth of a " << depth_m.cols << "x" << depth_m.rows << " image";
+    throw std::invalid_argument(os.str());
+  }
+  // FilterDepth's candidates (filter.h), every one of which it keeps at keep_fraction 1.
+  const cv::Rect roi = workspace.roi.value_or(cv::Rect(0, 0, depth_m.cols, depth_m.rows));
+  return GrowTops(
+      pixels, clusters,
+      [&](float* depth, const auto&) {
+        int count = 0;
+        for (int v = roi.y; v < roi.y + roi.height; ++v) {
+          const float* d = depth_m.ptr<float>(v);
+          const uint8_t* m = workspace.mask.empty() ? nullptr : workspace.mask.ptr<uint8_t>(v);
+          const float* b = background_m.empty() ? nullptr : background_m.ptr<float>(v);
+          float* out = depth + static_cast<std::size_t>(v) * depth_m.cols;
+          if (m == nullptr && b == nullptr) {  // the common case, without a branch per pixel
+            for (int u = roi.x; u < roi.x + roi.width; ++u) {
+              const bool candidate =
+                  (d[u] > 0.0f) & (d[u] < std::numeric_limits<float>::infinity());
+              out[u] = candidate ? d[u] : out[u];
+              count += candidate;
+            }
+            continue;
+          }
+          for (int u = roi.x; u < roi.x + roi.width; ++u) {
+            const bool candidate =
+                IsValidDepth(d[u]) & (m == nullptr || m[u] != 0) &
+                (b == nullptr || !IsValidDepth(b[u]) ||
+                 static_cast<double>(d[u]) < static_cast<double>(b[u]) - tolerance_m);
+            out[u] = candidate ? d[u] : out[u];
+            count += candidate;
+          }
+        }
+        return count;
+      },
+      band_m);
+}
+
+}  // namespace internal
 
 void CandidateOptions::Validate() const {
   if (num_angles < 1 || num_angles > 3600) {

@@ -40,18 +40,42 @@ struct Run {
   cv::Point2d lo_m, hi_m;           // lateral positions of the run's two end pixels
 };
 
-Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_px,
-             double drop_m) {
-  Run run;
+// A closing line's pixels, read once for the walks with every drop (WalkLine): from the centre
+// outwards on each side, consecutive steps that round to the same pixel read once (the pixel
+// passes the test again and changes nothing).
+struct Line {
+  struct Pixel {
+    int u, v;
+    float d;
+    bool known;
+  };
+  int blocked = -1;   // kOutside or kNoObject: the centre itself rules the line out
+  int cu = 0, cv = 0;  // the centre pixel
+  double top = kInf;  // the closest known pixel about the centre
+  std::vector<Pixel> path[2];
+};
+
+// Reads the pixels of the line through `c` along `dir` that a walk with a drop of at most
+// `max_drop_m` can reach: on each side up to and including the first pixel that is not known or
+// lies more than max_drop_m below the closest of the centre's and that side's pixels before it,
+// else up to the image's border or max_px. A walk's top is never above that closest pixel, so
+// every walk with a smaller drop stops within what is read.
+void ReadLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_px,
+              double max_drop_m, Line& line) {
   const cv::Mat& depth = map.depth_m;
-  const int cu = static_cast<int>(std::lround(c.x)), cv_ = static_cast<int>(std::lround(c.y));
+  line.blocked = -1;
+  line.path[0].clear();
+  line.path[1].clear();
+  const int cu = internal::RoundHalfAway(c.x), cv_ = internal::RoundHalfAway(c.y);
+  line.cu = cu;
+  line.cv = cv_;
   if (cu < 0 || cv_ < 0 || cu >= depth.cols || cv_ >= depth.rows || !map.inside.at<uint8_t>(cv_, cu)) {
-    run.blocked = kOutside;
-    return run;
+    line.blocked = kOutside;
+    return;
   }
   if (!map.known.at<uint8_t>(cv_, cu)) {
-    run.blocked = kNoObject;
-    return run;
+    line.blocked = kNoObject;
+    return;
   }
   // The object is made of readings inside the workspace: an obstacle the map put where the image
   // has none (no reading, outside the workspace) is never part of it, and ends its run.
@@ -64,27 +88,55 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
       }
     }
   }
+  line.top = top;
+  constexpr double kStep = 0.5;
+  const int steps = static_cast<int>(std::ceil(max_px / kStep)) + 1;
+  for (int side = 0; side < 2; ++side) {
+    const double s = side == 0 ? -kStep : kStep;
+    double side_top = top;
+    int last_u = cu, last_v = cv_;
+    for (int i = 1; i <= steps; ++i) {
+      const int u = internal::RoundHalfAway(c.x + i * s * dir.x);
+      const int v = internal::RoundHalfAway(c.y + i * s * dir.y);
+      if (u == last_u && v == last_v && i > 1) continue;
+      last_u = u;
+      last_v = v;
+      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;
+      const float d = depth.ptr<float>(v)[u];
+      const bool known = map.known.ptr<uint8_t>(v)[u] != 0;
+      line.path[side].push_back({u, v, d, known});
+      if (d > side_top + max_drop_m || !known) break;
+      side_top = std::min(side_top, static_cast<double>(d));
+    }
+  }
+}
+
+// The object along the line read by ReadLine: from the centre, both ways, the run of pixels
+// within drop_m (at most ReadLine's max_drop_m) of the run's top; the first pixel deeper than
+// that or not known ends it, and no such pixel (the image's border or the stroke) means too wide.
+Run WalkLine(const ObstacleMap& map, const Line& line, double drop_m) {
+  Run run;
+  if (line.blocked >= 0) {
+    run.blocked = line.blocked;
+    return run;
+  }
+  const cv::Mat& depth = map.depth_m;
+  const int cu = line.cu, cv_ = line.cv;
+  double top = line.top;
   if (depth.at<float>(cv_, cu) > top + drop_m) {
     run.blocked = kNoObject;
     return run;
   }
-  constexpr double kStep = 0.5;
-  const int steps = static_cast<int>(std::ceil(max_px / kStep)) + 1;
   cv::Point end[2] = {{cu, cv_}, {cu, cv_}};
   for (int side = 0; side < 2; ++side) {
-    const double s = side == 0 ? -kStep : kStep;
     bool edge = false;
-    for (int i = 1; i <= steps; ++i) {
-      const int u = static_cast<int>(std::lround(c.x + i * s * dir.x));
-      const int v = static_cast<int>(std::lround(c.y + i * s * dir.y));
-      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;  // no edge in the image
-      const double d = depth.at<float>(v, u);
-      if (d > top + drop_m || !map.known.at<uint8_t>(v, u)) {
+    for (const Line::Pixel& p : line.path[side]) {
+      if (p.d > top + drop_m || !p.known) {
         edge = true;
         break;
       }
-      top = std::min(top, d);
-      end[side] = {u, v};
+      top = std::min(top, static_cast<double>(p.d));
+      end[side] = {p.u, p.v};
     }
     if (!edge) {
       run.blocked = kTooWide;
@@ -92,16 +144,12 @@ Run WalkLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max_
     }
   }
   // The top may have risen along the way (a slope, a streak of flying pixels): the run ends at
-  // the last pixel within drop of the final top.
+  // the last pixel within drop of the final top, which is no farther than the walk's edge.
   for (int side = 0; side < 2; ++side) {
-    const double s = side == 0 ? -kStep : kStep;
     end[side] = {cu, cv_};
-    for (int i = 1; i <= steps; ++i) {
-      const int u = static_cast<int>(std::lround(c.x + i * s * dir.x));
-      const int v = static_cast<int>(std::lround(c.y + i * s * dir.y));
-      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;
-      if (depth.at<float>(v, u) > top + drop_m || !map.known.at<uint8_t>(v, u)) break;
-      end[side] = {u, v};
+    for (const Line::Pixel& p : line.path[side]) {
+      if (p.d > top + drop_m || !p.known) break;
+      end[side] = {p.u, p.v};
     }
   }
   if (depth.at<float>(cv_, cu) > top + drop_m) {
@@ -125,6 +173,7 @@ struct Option {
   int position = 0;  // 0 = centroid, 1 + i = top i
   int offset = 0;    // 0, 1 = -offset, 2 = +offset
   double angle_deg = 0.0;
+  cv::Point2d dir;  // the closing direction in the image
   cv::Point2d center_m;
   double opening_m = 0.0;
   double top_m = 0.0;
@@ -161,23 +210,26 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
       if (point[i].x < 0) continue;
       const double radius = radius_px(i);
       const int r = static_cast<int>(std::ceil(radius / cell));
-      bool top = true;
-      for (int dy = -r; dy <= r && top; ++dy) {
-        const int y = cy + dy;
-        if (y < 0 || y >= ch) continue;
-        for (int dx = -r; dx <= r; ++dx) {
-          const int x = cx + dx;
-          if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
-          const std::size_t j = static_cast<std::size_t>(y) * cw + x;
-          if (point[j].x < 0) continue;
-          const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
-          if (du * du + dv * dv <= radius * radius && before(j, i)) {
-            top = false;
-            break;
+      // Whether the cells within `reach` of this one hold a point within the radius that comes
+      // first. The adjacent cells and the next ring are tried before the whole disc: on noisy
+      // depths one of them usually rules the cell out, and the answer does not depend on the
+      // order.
+      const auto beaten = [&](int reach) {
+        for (int dy = -reach; dy <= reach; ++dy) {
+          const int y = cy + dy;
+          if (y < 0 || y >= ch) continue;
+          for (int dx = -reach; dx <= reach; ++dx) {
+            const int x = cx + dx;
+            if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
+            const std::size_t j = static_cast<std::size_t>(y) * cw + x;
+            if (point[j].x < 0) continue;
+            const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
+            if (du * du + dv * dv <= radius * radius && before(j, i)) return true;
           }
         }
-      }
-      if (top) found.push_back(i);
+        return false;
+      };
+      if (!beaten(std::min(r, 1)) && !beaten(std::min(r, 2)) && !beaten(r)) found.push_back(i);
     }
   }
   std::sort(found.begin(), found.end(), before);
@@ -286,15 +338,29 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
   const int cw = (width + kCell - 1) / kCell, ch = (height + kCell - 1) / kCell;
   std::vector<cv::Point> best(static_cast<std::size_t>(cw) * ch, cv::Point(-1, -1));
   std::vector<float> depth(best.size(), std::numeric_limits<float>::infinity());
-  for (int v = 0; v < height; ++v) {
-    const float* d = map.depth_m.ptr<float>(v);
-    const uint8_t* known = map.known.ptr<uint8_t>(v);
-    for (int u = 0; u < width; ++u) {
-      if (!known[u]) continue;
-      const std::size_t c = static_cast<std::size_t>(v / kCell) * cw + u / kCell;
-      if (d[u] < depth[c]) {
-        depth[c] = d[u];
-        best[c] = {u, v};
+  if (map.coarse_known_m.rows == ch && map.coarse_known_m.cols == cw &&
+      map.coarse_known_px.size() == map.coarse_known_m.size()) {
+    // MakeObstacleMap's cells of the known pixels.
+    for (int cy = 0; cy < ch; ++cy) {
+      const float* d = map.coarse_known_m.ptr<float>(cy);
+      const cv::Vec2i* px = map.coarse_known_px.ptr<cv::Vec2i>(cy);
+      for (int cx = 0; cx < cw; ++cx) {
+        const std::size_t c = static_cast<std::size_t>(cy) * cw + cx;
+        depth[c] = d[cx];
+        best[c] = {px[cx][0], px[cx][1]};
+      }
+    }
+  } else {
+    for (int v = 0; v < height; ++v) {
+      const float* d = map.depth_m.ptr<float>(v);
+      const uint8_t* known = map.known.ptr<uint8_t>(v);
+      for (int u = 0; u < width; ++u) {
+        if (!known[u]) continue;
+        const std::size_t c = static_cast<std::size_t>(v / kCell) * cw + u / kCell;
+        if (d[u] < depth[c]) {
+          depth[c] = d[u];
+          best[c] = {u, v};
+        }
       }
     }
   }
@@ -371,6 +437,13 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const double margin = options.modifier.margin_m;
   const double need_extra = fixed > 0.0 ? 0.0 : margin;
   const double max_grip = options.reach.max_grip_depth_m;
+  // The tips: as deep as `limit` (the palm's and the fingers' limits) and the reach cap allow.
+  const auto deepest_tip = [&](double top, double limit) {
+    return max_grip > 0.0 ? std::min(limit, top + std::max(max_grip, po.min_grip_m)) : limit;
+  };
+  // The score without the cost term: higher objects and deeper tips first. Monotonic in the
+  // tips' depth, so the deepest tips allowed give a bound.
+  const auto pre_score = [&](double top, double tip) { return top - po.grip_weight * (tip - top); };
   int blocked[kNumBlocked] = {};
   int num_candidates = 0, clusters_with_grasp = 0, clusters_examined = 0;
   std::vector<Option> chosen;
@@ -382,7 +455,15 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
     const std::vector<cv::Point2d>& positions = group.positions;
     const double offset_px = po.offset_m * px_per_m;
     const int num_offsets = po.offset_m > 0.0 ? 3 : 1;
-    std::vector<Option> clear;
+    // First the object along every closing line (cheap), then the footprint checks (costly),
+    // best bound first: a candidate's score without the cost term is at least its bound (the
+    // score with the deepest tips the palm and the reach cap allow), so once max_evaluated clear
+    // candidates are better than a candidate's bound it cannot be among them, nor can any
+    // later one. The kept candidates are the same as when every one is checked; only the counts
+    // of what blocked the others are not taken, and they are reported only when no candidate of
+    // any group is clear.
+    std::vector<Option> walked;
+    thread_local Line line;
     for (int pi = 0; pi < static_cast<int>(positions.size()); ++pi) {
       for (int a = 0; a < n; ++a) {
         const double angle = a * 180.0 / n;
@@ -396,11 +477,12 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
           // The object's edges where the surface lies twice edge_drop below its top (the fingers
           // then straddle its bulge down to there); a low object on a floor has no such edge
           // within the stroke, and gets the edges at edge_drop.
-          Run run = WalkLine(map, c, dir, max_open * px_per_m + 2.0, 2.0 * po.edge_drop_m);
+          ReadLine(map, c, dir, max_open * px_per_m + 2.0, 2.0 * po.edge_drop_m, line);
+          Run run = WalkLine(map, line, 2.0 * po.edge_drop_m);
           if (run.blocked == kTooWide ||
               (run.blocked < 0 &&
                std::abs((run.hi_m - run.lo_m).dot(dir)) + run.top_m / fx + need_extra > max_open)) {
-            run = WalkLine(map, c, dir, max_open * px_per_m + 2.0, po.edge_drop_m);
+            run = WalkLine(map, line, po.edge_drop_m);
           }
           if (run.blocked >= 0) {
             ++blocked[run.blocked];
@@ -416,61 +498,80 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
             ++blocked[kTooWide];
             continue;
           }
-          const double opening = fixed > 0.0 ? std::min(fixed, max_open) : extent + margin;
-          const cv::Point2d center = 0.5 * (run.lo_m + run.hi_m);
-          const GripperRects rects = MakeGripperRects(fo, center, dir, opening);
-          const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
-          // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
-          // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
-          // palm while another pixel of the cell, as close, lies inside (the property test finds
-          // such palms on tall neighbours' edges).
-          const double palm = MinDepthUnder(map, rects.palm, 0.0, top + fo.finger_length_m,
-                                            floor_needed - fo.finger_length_m + fo.palm_clearance_m,
-                                            false);
-          // The object's own pixels lie under the palm; a coarse cell may miss them at the edge.
-          const double palm_limit = std::min(palm, top) + fo.finger_length_m - fo.palm_clearance_m;
-          if (palm_limit < floor_needed) {
-            ++blocked[kPalm];
-            continue;
-          }
-          const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
-          const double stop = floor_needed + fo.finger_clearance_m;
-          double finger = MinDepthUnder(map, rects.finger[0], 0.0, far, stop, false);
-          if (finger >= stop) {
-            finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far, stop, false));
-          }
-          const double finger_limit = finger - fo.finger_clearance_m;
-          if (finger_limit < floor_needed) {
-            ++blocked[kFinger];
-            continue;
-          }
-          double tip = std::min(palm_limit, finger_limit);
-          if (max_grip > 0.0) tip = std::min(tip, top + std::max(max_grip, po.min_grip_m));
-          if (!input.avoid.empty() &&
-              InAvoidPlace(input.avoid, Eigen::Vector3d(center.x, center.y, tip))) {
-            ++blocked[kAvoided];
-            continue;
-          }
           Option o;
           o.region = gi;
           o.angle_index = a;
           o.position = pi;
           o.offset = oi;
           o.angle_deg = angle;
-          o.center_m = center;
-          o.opening_m = opening;
+          o.dir = dir;
+          o.center_m = 0.5 * (run.lo_m + run.hi_m);
+          o.opening_m = fixed > 0.0 ? std::min(fixed, max_open) : extent + margin;
           o.top_m = top;
-          o.tip_m = tip;
-          o.pre = top - po.grip_weight * (tip - top);
-          clear.push_back(o);
+          o.pre = pre_score(top, deepest_tip(top, top + fo.finger_length_m - fo.palm_clearance_m));
+          walked.push_back(o);
         }
       }
     }
+    std::sort(walked.begin(), walked.end(),
+              [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
+    // The best max_evaluated clear candidates so far, best first.
+    std::vector<Option> clear;
+    const auto beaten = [&](const Option& o) {
+      return static_cast<int>(clear.size()) >= po.max_evaluated &&
+             Before(clear.back(), o, &Option::pre);
+    };
+    for (Option& o : walked) {
+      if (beaten(o)) break;  // sorted by bound: so is every later one
+      const double top = o.top_m;
+      const cv::Point2d dir = o.dir;
+      const GripperRects rects = MakeGripperRects(fo, o.center_m, dir, o.opening_m);
+      const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
+      // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
+      // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
+      // palm while another pixel of the cell, as close, lies inside (the property test finds
+      // such palms on tall neighbours' edges).
+      const double palm = MinDepthUnder(map, rects.palm, 0.0, top + fo.finger_length_m,
+                                        floor_needed - fo.finger_length_m + fo.palm_clearance_m,
+                                        false);
+      // The object's own pixels lie under the palm; a coarse cell may miss them at the edge.
+      const double palm_limit = std::min(palm, top) + fo.finger_length_m - fo.palm_clearance_m;
+      if (palm_limit < floor_needed) {
+        ++blocked[kPalm];
+        continue;
+      }
+      // The bound again with the palm's limit: the fingers need not be checked when even the
+      // deepest tips the palm allows cannot make the candidate one of the best.
+      o.pre = pre_score(top, deepest_tip(top, palm_limit));
+      if (beaten(o)) continue;
+      const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
+      const double stop = floor_needed + fo.finger_clearance_m;
+      double finger = MinDepthUnder(map, rects.finger[0], 0.0, far, stop, false);
+      if (finger >= stop) {
+        finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far, stop, false));
+      }
+      const double finger_limit = finger - fo.finger_clearance_m;
+      if (finger_limit < floor_needed) {
+        ++blocked[kFinger];
+        continue;
+      }
+      o.tip_m = deepest_tip(top, std::min(palm_limit, finger_limit));
+      if (!input.avoid.empty() &&
+          InAvoidPlace(input.avoid, Eigen::Vector3d(o.center_m.x, o.center_m.y, o.tip_m))) {
+        ++blocked[kAvoided];
+        continue;
+      }
+      o.pre = pre_score(top, o.tip_m);
+      if (beaten(o)) continue;
+      clear.insert(std::upper_bound(clear.begin(), clear.end(), o,
+                                    [](const Option& a, const Option& b) {
+                                      return Before(a, b, &Option::pre);
+                                    }),
+                   o);
+      if (static_cast<int>(clear.size()) > po.max_evaluated) clear.pop_back();
+    }
     if (clear.empty()) continue;
     ++clusters_with_grasp;
-    std::sort(clear.begin(), clear.end(),
-              [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
-    if (static_cast<int>(clear.size()) > po.max_evaluated) clear.resize(po.max_evaluated);
     for (Option& o : clear) {
       // DBP's cost e on the profile through the centre, x_l at the object's depth.
       const cv::Point2d c_px(k.cx + fx * o.center_m.x / o.top_m, k.cy + k.fy * o.center_m.y / o.top_m);

@@ -3,13 +3,14 @@
 #include <algorithm>
 #include <cstdint>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
 
-#include <opencv2/imgproc.hpp>
-
+#include "isa.h"
 #include "reuse.h"
+#include "select.h"
 
 namespace dbp {
 namespace {
@@ -68,12 +69,13 @@ void FootprintOptions::Validate() const {
 
 namespace {
 
-// The p-th quantile (p in [0, 1]) of `values`, reordering them; NaN when empty.
-float Quantile(std::vector<float>& values, double p) {
+// The p-th quantile (p in [0, 1]) of `values` (valid depths), the element std::nth_element would
+// select, by the radix selection of select.h; NaN when empty.
+float Quantile(const std::vector<float>& values, double p) {
   if (values.empty()) return std::numeric_limits<float>::quiet_NaN();
   const std::size_t k = std::min(values.size() - 1, static_cast<std::size_t>(p * values.size()));
-  std::nth_element(values.begin(), values.begin() + k, values.end());
-  return values[k];
+  thread_local std::vector<uint32_t> keys, hist;
+  return internal::KthSmallestPositive(values.data(), values.size(), k, keys, hist);
 }
 
 // The quantiles of the rim estimate: of the empty container, its highest part (5 % leaves out
@@ -118,6 +120,308 @@ double EstimateRimDepth(const cv::Mat& depth_m, const cv::Mat& background_m,
   return Quantile(sample, background_m.empty() ? kRimQuantileFrame : kRimQuantileBackground);
 }
 
+// Runs of equal bytes in the rows of a 0/1 image, for labelling connected components run by run:
+// the images have few holes (a real frame's shadows, a few per cent of dropouts), so there are
+// far fewer runs than pixels.
+struct Runs {
+  std::vector<int> begin, end;  // run i covers columns [begin[i], end[i]) of its row
+  std::vector<int> row_first;   // the runs of row v are [row_first[v], row_first[v + 1])
+  int size() const { return static_cast<int>(begin.size()); }
+};
+
+// The first column in [u, n) whose byte differs from `value` (0 or 1), or n.
+int SkipEqual(const uint8_t* row, int u, int n, uint8_t value) {
+#if defined(__GNUC__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  const uint64_t pattern = 0x0101010101010101ull * value;
+  for (; u + 8 <= n; u += 8) {
+    uint64_t word;
+    std::memcpy(&word, row + u, 8);
+    if (const uint64_t diff = word ^ pattern) return u + (__builtin_ctzll(diff) >> 3);
+  }
+#endif
+  while (u < n && row[u] == value) ++u;
+  return u;
+}
+
+// The runs of `value` in every row of `image` (CV_8UC1 of 0 and 1).
+void FindRuns(const cv::Mat& image, uint8_t value, Runs& runs) {
+  runs.begin.clear();
+  runs.end.clear();
+  runs.row_first.assign(image.rows + 1, 0);
+  const int n = image.cols;
+  for (int v = 0; v < image.rows; ++v) {
+    const uint8_t* row = image.ptr<uint8_t>(v);
+    runs.row_first[v] = runs.size();
+    for (int u = SkipEqual(row, 0, n, 1 - value); u < n;) {
+      const int e = SkipEqual(row, u, n, value);
+      runs.begin.push_back(u);
+      runs.end.push_back(e);
+      u = SkipEqual(row, e, n, 1 - value);
+    }
+  }
+  runs.row_first[image.rows] = runs.size();
+}
+
+int FindRoot(std::vector<int>& parent, int i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
+  }
+  return i;
+}
+
+// Labels the connected components of the runs: root[i] is the smallest run index of run i's
+// component. Runs of consecutive rows join when they share a column (4-connectivity) or, with
+// `diagonal`, also when they touch at a corner (8-connectivity).
+void LabelRuns(const Runs& runs, bool diagonal, std::vector<int>& root) {
+  root.resize(runs.size());
+  for (int i = 0; i < runs.size(); ++i) root[i] = i;
+  const int reach = diagonal ? 1 : 0;
+  for (std::size_t v = 1; v + 1 < runs.row_first.size(); ++v) {
+    int i = runs.row_first[v - 1], j = runs.row_first[v];
+    const int i_end = runs.row_first[v], j_end = runs.row_first[v + 1];
+    while (i < i_end && j < j_end) {
+      if (runs.begin[i] < runs.end[j] + reach && runs.begin[j] < runs.end[i] + reach) {
+        const int a = FindRoot(root, i), b = FindRoot(root, j);
+        if (a < b) root[b] = a;
+        if (b < a) root[a] = b;
+      }
+      // The run that ends first touches nothing further along the other row.
+      if (runs.end[i] < runs.end[j]) {
+        ++i;
+      } else {
+        ++j;
+      }
+    }
+  }
+  for (int i = 0; i < runs.size(); ++i) root[i] = root[root[i]];
+}
+
+// std::min and std::max without the references, which the loops below would not vectorise with.
+DBP_ALWAYS_INLINE float Min(float a, float b) { return b < a ? b : a; }
+DBP_ALWAYS_INLINE float Max(float a, float b) { return a < b ? b : a; }
+DBP_ALWAYS_INLINE double Min(double a, double b) { return b < a ? b : a; }
+DBP_ALWAYS_INLINE double Max(double a, double b) { return a < b ? b : a; }
+
+// Per column of the image, over the rows of the current cell (c_*) and block (the others).
+struct Columns {
+  std::vector<float> c_min, c_lat, k_min, o_min, o_max, l_lo, l_hi, r_hi;
+  std::vector<int> c_row, k_row;
+  std::vector<double> y_lo, y_hi;
+  void Resize(int width) {
+    for (std::vector<float>* a : {&c_min, &c_lat, &k_min, &o_min, &o_max, &l_lo, &l_hi, &r_hi}) {
+      a->resize(width);
+    }
+    c_row.resize(width);
+    k_row.resize(width);
+    y_lo.resize(width);
+    y_hi.resize(width);
+  }
+};
+
+// The row loops of MapRowsBody, as functions of their own: with their restrict-qualified
+// arguments they vectorise, inside the body they did not.
+DBP_ALWAYS_INLINE void RowImages(const float* __restrict in, const uint8_t* __restrict ok,
+                                 const uint8_t* __restrict inside, int width, float rim,
+                                 float* __restrict out, float* __restrict lateral,
+                                 uint8_t* __restrict known) {
+  for (int u = 0; u < width; ++u) {
+    const float d = in[u];
+    out[u] = inside[u] ? d : Min(d, rim);
+    lateral[u] = d;
+    known[u] = ok[u] & inside[u];
+  }
+}
+
+DBP_ALWAYS_INLINE void RowCells(const float* __restrict out, const float* __restrict lateral,
+                                int width, int v, float* __restrict c_min,
+                                float* __restrict c_lat, int* __restrict c_row) {
+  for (int u = 0; u < width; ++u) {
+    const bool closer = out[u] < c_min[u];
+    c_min[u] = closer ? out[u] : c_min[u];
+    c_lat[u] = closer ? lateral[u] : c_lat[u];
+    c_row[u] = closer ? v : c_row[u];
+  }
+}
+
+// RowCells over the known pixels only.
+DBP_ALWAYS_INLINE void RowKnownCells(const float* __restrict out, const uint8_t* __restrict known,
+                                     int width, int v, float* __restrict k_min,
+                                     int* __restrict k_row) {
+  for (int u = 0; u < width; ++u) {
+    const float d = known[u] ? out[u] : std::numeric_limits<float>::infinity();
+    const bool closer = d < k_min[u];
+    k_min[u] = closer ? d : k_min[u];
+    k_row[u] = closer ? v : k_row[u];
+  }
+}
+
+// The first closest pixel in raster order of the cell whose columns are [u0, u1): the closest
+// column value, then the first row, then the first column among equals.
+DBP_ALWAYS_INLINE int FirstClosestColumn(const float* c_min, const int* c_row, int u0, int u1) {
+  int best = u0;
+  for (int u = u0 + 1; u < u1; ++u) {
+    const bool first =
+        c_min[u] < c_min[best] || (c_min[u] == c_min[best] && c_row[u] < c_row[best]);
+    best = first ? u : best;
+  }
+  return best;
+}
+
+DBP_ALWAYS_INLINE void RowBlocks(const float* __restrict out, const float* __restrict lateral,
+                                 int width, double yn, float* __restrict o_min,
+                                 float* __restrict o_max, float* __restrict l_lo,
+                                 float* __restrict l_hi, float* __restrict r_hi,
+                                 double* __restrict y_lo, double* __restrict y_hi) {
+  for (int u = 0; u < width; ++u) {
+    o_min[u] = Min(o_min[u], out[u]);
+    o_max[u] = Max(o_max[u], out[u]);
+    l_lo[u] = Min(l_lo[u], lateral[u]);
+    l_hi[u] = Max(l_hi[u], lateral[u]);
+    r_hi[u] = Max(r_hi[u], lateral[u] > out[u] ? lateral[u] : 0.0f);
+    const double y = yn * lateral[u];
+    y_lo[u] = Min(y_lo[u], y);
+    y_hi[u] = Max(y_hi[u], y);
+  }
+}
+
+// The map's images, coarse cells and blocks from the readings (`valid` after the speckles), the
+// holes' runs and their fill, one row at a time. Per row only elementwise loops run (they
+// vectorise); each cell and block is settled from its columns once its last row is done.
+//
+// - Cells: the closest pixel, the first in raster order among equals: per column the closest
+//   value and the first row that has it, then per cell the closest column value, the first row
+//   and then the first column among equals.
+// - Blocks: per column the extremes of the obstacle depth and of the lateral depth, and of the
+//   products yn[v] * lateral; the products xn[u] * lateral are formed from each column's extreme
+//   lateral depths at the end, since a correctly rounded product is monotonic in each factor
+//   (the same doubles as per pixel).
+// Compiled for each instruction set (isa.h): only comparisons, selects and plain products, no
+// product is added to anything, so no width and no fused multiply-add can round differently.
+DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes,
+                                   const std::vector<int>& root,
+                                   const std::vector<float>& hole_fill, float rim,
+                                   ObstacleMap& map, Columns& col) {
+  constexpr int kC = ObstacleMap::kCell;
+  constexpr int kB = ObstacleMap::kBlock;
+  constexpr float kFloatInf = std::numeric_limits<float>::infinity();
+  const int width = depth_m.cols, height = depth_m.rows;
+  const int cw = map.coarse_m.cols, bw = map.block_min_m.cols;
+  float* __restrict k_min = col.k_min.data();
+  int* __restrict k_row = col.k_row.data();
+  float* __restrict c_min = col.c_min.data();
+  float* __restrict c_lat = col.c_lat.data();
+  int* __restrict c_row = col.c_row.data();
+  float* __restrict o_min = col.o_min.data();
+  float* __restrict o_max = col.o_max.data();
+  float* __restrict l_lo = col.l_lo.data();
+  float* __restrict l_hi = col.l_hi.data();
+  float* __restrict r_hi = col.r_hi.data();
+  double* __restrict y_lo = col.y_lo.data();
+  double* __restrict y_hi = col.y_hi.data();
+  float lo = kFloatInf, hi = 0.0f, lat_hi = 0.0f, raised_hi = 0.0f;
+  for (int v = 0; v < height; ++v) {
+    const float* __restrict in = depth_m.ptr<float>(v);
+    const uint8_t* __restrict ok = valid.ptr<uint8_t>(v);
+    const uint8_t* __restrict inside = map.inside.ptr<uint8_t>(v);
+    float* __restrict out = map.depth_m.ptr<float>(v);
+    float* __restrict lateral = map.lateral_m.ptr<float>(v);
+    uint8_t* __restrict known = map.known.ptr<uint8_t>(v);
+    RowImages(in, ok, inside, width, rim, out, lateral, known);
+    if (!hole_fill.empty()) {
+      // The obstacle of a pixel without a reading stands where its ray crosses its depth.
+      for (int i = holes.row_first[v]; i < holes.row_first[v + 1]; ++i) {
+        const float f = hole_fill[root[i]];
+        for (int u = holes.begin[i]; u < holes.end[i]; ++u) out[u] = lateral[u] = f;
+        map.num_no_reading += holes.end[i] - holes.begin[i];
+      }
+    }
+    // A cell's or block's first row starts its columns afresh.
+    if (v % kC == 0) {
+      std::fill(c_min, c_min + width, kFloatInf);
+      std::fill(k_min, k_min + width, kFloatInf);
+      std::fill(k_row, k_row + width, v);
+    }
+    RowCells(out, lateral, width, v, c_min, c_lat, c_row);
+    RowKnownCells(out, known, width, v, k_min, k_row);
+    if (v % kB == 0) {
+      std::fill(o_min, o_min + width, kFloatInf);
+      std::fill(o_max, o_max + width, 0.0f);
+      std::fill(l_lo, l_lo + width, kFloatInf);
+      std::fill(l_hi, l_hi + width, 0.0f);
+      std::fill(r_hi, r_hi + width, 0.0f);
+      std::fill(y_lo, y_lo + width, kInf);
+      std::fill(y_hi, y_hi + width, -kInf);
+    }
+    RowBlocks(out, lateral, width, map.yn[v], o_min, o_max, l_lo, l_hi, r_hi, y_lo, y_hi);
+    if (v % kC == kC - 1 || v == height - 1) {
+      float* coarse = map.coarse_m.ptr<float>(v / kC);
+      cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / kC);
+      float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / kC);
+      float* coarse_known = map.coarse_known_m.ptr<float>(v / kC);
+      cv::Vec2i* coarse_known_px = map.coarse_known_px.ptr<cv::Vec2i>(v / kC);
+      for (int c = 0; c < cw; ++c) {
+        const int u0 = c * kC, u1 = std::min(width, (c + 1) * kC);
+        const int best = FirstClosestColumn(c_min, c_row, u0, u1);
+        coarse[c] = c_min[best];
+        coarse_px[c] = cv::Vec2i(best, c_row[best]);
+        coarse_lat[c] = c_lat[best];
+        const int k = FirstClosestColumn(k_min, k_row, u0, u1);
+        const bool any = k_min[k] < kFloatInf;
+        coarse_known[c] = k_min[k];
+        coarse_known_px[c] = any ? cv::Vec2i(k, k_row[k]) : cv::Vec2i(-1, -1);
+      }
+    }
+    if (v % kB == kB - 1 || v == height - 1) {
+      float* bmin = map.block_min_m.ptr<float>(v / kB);
+      cv::Vec4d* box = map.block_box_m.ptr<cv::Vec4d>(v / kB);
+      for (int b = 0; b < bw; ++b) {
+        float m = kFloatInf;
+        double x0 = kInf, x1 = -kInf, y0 = kInf, y1 = -kInf;
+        for (int u = b * kB; u < std::min(width, (b + 1) * kB); ++u) {
+          m = Min(m, o_min[u]);
+          hi = Max(hi, o_max[u]);
+          lat_hi = Max(lat_hi, l_hi[u]);
+          raised_hi = Max(raised_hi, r_hi[u]);
+          const double xn = map.xn[u];
+          x0 = Min(x0, xn * (xn >= 0.0 ? l_lo[u] : l_hi[u]));
+          x1 = Max(x1, xn * (xn >= 0.0 ? l_hi[u] : l_lo[u]));
+          y0 = Min(y0, y_lo[u]);
+          y1 = Max(y1, y_hi[u]);
+        }
+        bmin[b] = m;
+        box[b] = cv::Vec4d(x0, x1, y0, y1);
+        lo = Min(lo, m);
+      }
+    }
+  }
+  map.min_depth_m = lo;
+  map.max_depth_m = hi;
+  map.max_lateral_m = lat_hi;
+  map.max_raised_lateral_m = raised_hi;
+}
+
+void MapRows(const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes,
+             const std::vector<int>& root, const std::vector<float>& hole_fill, float rim,
+             ObstacleMap& map, Columns& col) {
+  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+}
+
+#if DBP_HAVE_X86_KERNELS
+__attribute__((target("avx2"))) void MapRowsAvx2(const cv::Mat& depth_m, const cv::Mat& valid,
+                                                 const Runs& holes, const std::vector<int>& root,
+                                                 const std::vector<float>& hole_fill, float rim,
+                                                 ObstacleMap& map, Columns& col) {
+  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+}
+
+__attribute__((target("avx512f"))) void MapRowsAvx512(
+    const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes, const std::vector<int>& root,
+    const std::vector<float>& hole_fill, float rim, ObstacleMap& map, Columns& col) {
+  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+}
+#endif
+
 }  // namespace
 
 ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics,
@@ -151,8 +455,10 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   // has dropped the previous map (lib/src/reuse.h): fresh ones would touch new pages each frame.
   using internal::ReusableMat;
   thread_local cv::Mat spare_inside, spare_valid, spare_depth, spare_known, spare_lateral,
-      spare_coarse, spare_coarse_px, spare_coarse_lateral, spare_block_min, spare_block_box;
-  thread_local cv::Mat labels, stats, centroids;
+      spare_coarse, spare_coarse_px, spare_coarse_lateral, spare_coarse_known,
+      spare_coarse_known_px, spare_block_min, spare_block_box;
+  thread_local Runs runs;
+  thread_local std::vector<int> root;
   map.inside = ReusableMat(spare_inside, height, width, CV_8UC1);
   cv::Mat valid = ReusableMat(spare_valid, height, width, CV_8UC1);
   int num_valid = 0;
@@ -160,48 +466,70 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
     const float* in = depth_m.ptr<float>(v);
     uint8_t* inside = map.inside.ptr<uint8_t>(v);
     uint8_t* ok = valid.ptr<uint8_t>(v);
-    const bool row_inside = !workspace.roi || (v >= workspace.roi->y &&
-                                               v < workspace.roi->y + workspace.roi->height);
-    for (int u = 0; u < width; ++u) {
-      inside[u] = whole_image || (row_inside && workspace.Contains(u, v));
-      ok[u] = IsValidDepth(in[u]);
-      num_valid += ok[u];
+    if (whole_image) {
+      std::memset(inside, 1, width);
+    } else {
+      std::memset(inside, 0, width);
+      if (!workspace.roi || (v >= workspace.roi->y && v < workspace.roi->y + workspace.roi->height)) {
+        const int u0 = workspace.roi ? workspace.roi->x : 0;
+        const int u1 = workspace.roi ? workspace.roi->x + workspace.roi->width : width;
+        const uint8_t* mask = workspace.mask.empty() ? nullptr : workspace.mask.ptr<uint8_t>(v);
+        for (int u = u0; u < u1; ++u) inside[u] = mask == nullptr || mask[u] != 0;
+      }
     }
+    int count = 0;
+    for (int u = 0; u < width; ++u) {
+      ok[u] = in[u] > 0.0f && in[u] < std::numeric_limits<float>::infinity();
+      count += ok[u];
+    }
+    num_valid += count;
   }
 
   // Where the image has no reading (docs/algorithm.md, "DBP+"): what is there depends on the
   // hole. First, a patch of readings that holes surround on every side and that is smaller than
   // a finger pad (finger_width_m x finger_thickness_m) is no surface the gripper could rely on:
   // on a real sensor such patches are flying or specular pixels. It becomes part of the hole.
-  // The obstacle depth of each hole, by its label in `labels`.
-  std::vector<float> hole_fill;
+  // The components are labelled run by run (Runs); the areas are summed pixel by pixel in raster
+  // order, the order of the per-pixel labelling they replace.
+  std::vector<float> hole_fill;  // the obstacle depth of each hole, by the root of its runs
   if (num_valid < width * height) {
-    const int n = cv::connectedComponentsWithStats(valid, labels, stats, centroids, 4, CV_32S);
-    if (n > 2) {
+    FindRuns(valid, 1, runs);
+    LabelRuns(runs, false, root);
+    const int n = runs.size();
+    std::vector<char> at_border(n, 0);
+    int num_components = 0;
+    for (int v = 0; v < height; ++v) {
+      for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+        num_components += root[i] == i;
+        if (v == 0 || v == height - 1 || runs.begin[i] == 0 || runs.end[i] == width) {
+          at_border[root[i]] = 1;
+        }
+      }
+    }
+    if (num_components > 1) {
       const double pad_m2 = options.finger_width_m * options.finger_thickness_m;
       const double per_px = 1.0 / (intrinsics.fx * intrinsics.fy);
       std::vector<double> area(n, 0.0);
+      bool any = false;
       for (int v = 0; v < height; ++v) {
         const float* in = depth_m.ptr<float>(v);
-        const int* l = labels.ptr<int>(v);
-        for (int u = 0; u < width; ++u) area[l[u]] += static_cast<double>(in[u]) * in[u] * per_px;
-      }
-      std::vector<char> speckle(n, 0);
-      bool any = false;
-      for (int i = 1; i < n; ++i) {
-        const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
-        const bool at_border = x == 0 || y == 0 ||
-                               x + stats.at<int>(i, cv::CC_STAT_WIDTH) == width ||
-                               y + stats.at<int>(i, cv::CC_STAT_HEIGHT) == height;
-        speckle[i] = !at_border && area[i] < pad_m2;
-        any = any || speckle[i];
+        for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+          const int r = root[i];
+          if (at_border[r]) continue;
+          any = true;
+          for (int u = runs.begin[i]; u < runs.end[i]; ++u) {
+            area[r] += static_cast<double>(in[u]) * in[u] * per_px;
+          }
+        }
       }
       if (any) {
         for (int v = 0; v < height; ++v) {
-          const int* l = labels.ptr<int>(v);
           uint8_t* ok = valid.ptr<uint8_t>(v);
-          for (int u = 0; u < width; ++u) {
-            if (speckle[l[u]]) ok[u] = 0;
+          for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+            const int r = root[i];
+            if (!at_border[r] && area[r] < pad_m2) {
+              std::memset(ok + runs.begin[i], 0, runs.end[i] - runs.begin[i]);
+            }
           }
         }
       }
@@ -211,124 +539,71 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
     // rim. One enclosed by readings inside the workspace is a shadow beside a depth edge (the
     // surface the camera looks at there is the far side of the edge) or a dropout on one surface:
     // an obstacle at the deepest reading on its border.
-    thread_local cv::Mat holes;
-    cv::bitwise_xor(valid, cv::Scalar(1), holes);
-    const int h = cv::connectedComponentsWithStats(holes, labels, stats, centroids, 8, CV_32S);
+    FindRuns(valid, 0, runs);
+    LabelRuns(runs, true, root);
+    const int h = runs.size();
     std::vector<char> open(h, 0);
     std::vector<float> deepest(h, 0.0f);
-    for (int i = 1; i < h; ++i) {
-      const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
-      open[i] = x == 0 || y == 0 || x + stats.at<int>(i, cv::CC_STAT_WIDTH) == width ||
-                y + stats.at<int>(i, cv::CC_STAT_HEIGHT) == height;
-    }
     for (int v = 0; v < height; ++v) {
-      const int* l = labels.ptr<int>(v);
       const uint8_t* inside = map.inside.ptr<uint8_t>(v);
       const float* in = depth_m.ptr<float>(v);
-      const uint8_t* ok = valid.ptr<uint8_t>(v);
-      for (int u = 0; u < width; ++u) {
-        const int i = l[u];
-        if (i == 0) {
-          continue;
-        }
-        if (!inside[u]) open[i] = 1;
-        // The 4-neighbours with a reading border the hole.
-        if (u > 0 && ok[u - 1]) deepest[i] = std::max(deepest[i], in[u - 1]);
-        if (u + 1 < width && ok[u + 1]) deepest[i] = std::max(deepest[i], in[u + 1]);
-        if (v > 0 && valid.ptr<uint8_t>(v - 1)[u]) {
-          deepest[i] = std::max(deepest[i], depth_m.ptr<float>(v - 1)[u]);
-        }
-        if (v + 1 < height && valid.ptr<uint8_t>(v + 1)[u]) {
-          deepest[i] = std::max(deepest[i], depth_m.ptr<float>(v + 1)[u]);
+      const uint8_t* above = v > 0 ? valid.ptr<uint8_t>(v - 1) : nullptr;
+      const uint8_t* below = v + 1 < height ? valid.ptr<uint8_t>(v + 1) : nullptr;
+      const float* in_above = v > 0 ? depth_m.ptr<float>(v - 1) : nullptr;
+      const float* in_below = v + 1 < height ? depth_m.ptr<float>(v + 1) : nullptr;
+      for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+        const int r = root[i], b = runs.begin[i], e = runs.end[i];
+        char& o = open[r];
+        float& deep = deepest[r];
+        if (v == 0 || v == height - 1 || b == 0 || e == width) o = 1;
+        // The 4-neighbours with a reading border the hole: the run's two ends, and the pixels
+        // above and below it.
+        if (b > 0) deep = std::max(deep, in[b - 1]);
+        if (e < width) deep = std::max(deep, in[e]);
+        for (int u = b; u < e; ++u) {
+          if (!inside[u]) o = 1;
+          if (above != nullptr && above[u]) deep = std::max(deep, in_above[u]);
+          if (below != nullptr && below[u]) deep = std::max(deep, in_below[u]);
         }
       }
     }
     hole_fill.resize(h);
-    for (int i = 1; i < h; ++i) hole_fill[i] = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+    for (int i = 0; i < h; ++i) {
+      if (root[i] == i) hole_fill[i] = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+    }
   }
 
   map.depth_m = ReusableMat(spare_depth, height, width, CV_32FC1);
   map.known = ReusableMat(spare_known, height, width, CV_8UC1);
-  const int cw = (width + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
-  const int ch = (height + ObstacleMap::kCell - 1) / ObstacleMap::kCell;
   map.lateral_m = ReusableMat(spare_lateral, height, width, CV_32FC1);
+  constexpr int kC = ObstacleMap::kCell;
+  constexpr int kB = ObstacleMap::kBlock;
+  const int cw = (width + kC - 1) / kC, ch = (height + kC - 1) / kC;
+  const int bw = (width + kB - 1) / kB, bh = (height + kB - 1) / kB;
   map.coarse_m = ReusableMat(spare_coarse, ch, cw, CV_32FC1);
-  map.coarse_m.setTo(std::numeric_limits<float>::infinity());
   map.coarse_px = ReusableMat(spare_coarse_px, ch, cw, CV_32SC2);
   map.coarse_lateral_m = ReusableMat(spare_coarse_lateral, ch, cw, CV_32FC1);
-  float lat_hi = 0.0f;
-  float lo = std::numeric_limits<float>::infinity(), hi = 0.0f;
-  for (int v = 0; v < height; ++v) {
-    const float* in = depth_m.ptr<float>(v);
-    const uint8_t* ok = valid.ptr<uint8_t>(v);
-    const int* hole = hole_fill.empty() ? nullptr : labels.ptr<int>(v);
-    const uint8_t* inside = map.inside.ptr<uint8_t>(v);
-    float* out = map.depth_m.ptr<float>(v);
-    uint8_t* known = map.known.ptr<uint8_t>(v);
-    float* lateral = map.lateral_m.ptr<float>(v);
-    float* coarse = map.coarse_m.ptr<float>(v / ObstacleMap::kCell);
-    cv::Vec2i* coarse_px = map.coarse_px.ptr<cv::Vec2i>(v / ObstacleMap::kCell);
-    float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / ObstacleMap::kCell);
-    for (int u = 0; u < width; ++u) {
-      const float d = in[u];
-      float o, l;
-      uint8_t k = 0;
-      if (!ok[u]) {
-        // The obstacle stands where the pixel's ray crosses its depth.
-        o = l = hole_fill[hole[u]];
-        ++map.num_no_reading;
-      } else if (inside[u]) {
-        o = l = d;
-        k = 1;
-      } else {
-        o = std::min(d, rim);
-        l = d;
-      }
-      out[u] = o;
-      known[u] = k;
-      lateral[u] = l;
-      const int cu = u / ObstacleMap::kCell;
-      if (o < coarse[cu]) {
-        coarse[cu] = o;
-        coarse_px[cu] = cv::Vec2i(u, v);
-        coarse_lat[cu] = l;
-      }
-      lo = std::min(lo, o);
-      hi = std::max(hi, o);
-      lat_hi = std::max(lat_hi, l);
-    }
-  }
-  map.min_depth_m = lo;
-  map.max_depth_m = hi;
-  map.max_lateral_m = lat_hi;
+  map.coarse_known_m = ReusableMat(spare_coarse_known, ch, cw, CV_32FC1);
+  map.coarse_known_px = ReusableMat(spare_coarse_known_px, ch, cw, CV_32SC2);
+  map.block_min_m = ReusableMat(spare_block_min, bh, bw, CV_32FC1);
+  map.block_box_m = ReusableMat(spare_block_box, bh, bw, CV_64FC4);
   map.xn.resize(width);
   map.yn.resize(height);
   for (int u = 0; u < width; ++u) map.xn[u] = (u - intrinsics.cx) / intrinsics.fx;
   for (int v = 0; v < height; ++v) map.yn[v] = (v - intrinsics.cy) / intrinsics.fy;
-
-  constexpr int kB = ObstacleMap::kBlock;
-  const int bw = (width + kB - 1) / kB, bh = (height + kB - 1) / kB;
-  map.block_min_m = ReusableMat(spare_block_min, bh, bw, CV_32FC1);
-  map.block_min_m.setTo(std::numeric_limits<float>::infinity());
-  map.block_box_m = ReusableMat(spare_block_box, bh, bw, CV_64FC4);
-  map.block_box_m.setTo(cv::Scalar(kInf, -kInf, kInf, -kInf));
-  for (int v = 0; v < height; ++v) {
-    const float* o = map.depth_m.ptr<float>(v);
-    const float* l = map.lateral_m.ptr<float>(v);
-    float* bmin = map.block_min_m.ptr<float>(v / kB);
-    cv::Vec4d* box = map.block_box_m.ptr<cv::Vec4d>(v / kB);
-    const double yn = map.yn[v];
-    for (int u = 0; u < width; ++u) {
-      const int b = u / kB;
-      bmin[b] = std::min(bmin[b], o[u]);
-      // The same products as MinDepthUnder's per-pixel test.
-      const double x = map.xn[u] * l[u], y = yn * l[u];
-      cv::Vec4d& bb = box[b];
-      bb[0] = std::min(bb[0], x);
-      bb[1] = std::max(bb[1], x);
-      bb[2] = std::min(bb[2], y);
-      bb[3] = std::max(bb[3], y);
-    }
+  thread_local Columns columns;
+  columns.Resize(width);
+  switch (internal::BestIsa()) {
+#if DBP_HAVE_X86_KERNELS
+    case internal::Isa::kAvx512:
+      MapRowsAvx512(depth_m, valid, runs, root, hole_fill, rim, map, columns);
+      break;
+    case internal::Isa::kAvx2:
+      MapRowsAvx2(depth_m, valid, runs, root, hole_fill, rim, map, columns);
+      break;
+#endif
+    default:
+      MapRows(depth_m, valid, runs, root, hole_fill, rim, map, columns);
   }
   return map;
 }
@@ -345,8 +620,11 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
   // The pixels that can see a point of the rectangle at a depth in [near, far]: the bounding box
   // of its corners projected at both depths (the projection scales about the principal point).
   double u0 = kInf, u1 = -kInf, v0 = kInf, v1 = -kInf;
-  // A pixel's point lies laterally at its lateral depth, which is at least its obstacle depth.
-  for (const double d : {near_m, std::max(far_m, map.max_lateral_m)}) {
+  // A pixel's point lies laterally at its lateral depth, which is its obstacle depth, or more
+  // for the raised pixels (a wall outside the workspace seen deeper than the rim).
+  const double lateral_far =
+      std::min(map.max_lateral_m, std::max(far_m, map.max_raised_lateral_m));
+  for (const double d : {near_m, lateral_far}) {
     for (const double sa : {-1.0, 1.0}) {
       for (const double sc : {-1.0, 1.0}) {
         const cv::Point2d p = rect.center_m + sa * ha * a + sc * hc * n;
@@ -396,8 +674,15 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
   // Full resolution, a block of kBlock x kBlock pixels at a time: a block whose closest pixel is
   // out of the range or no closer than the best so far, or whose points' lateral box lies outside
   // the rectangle, is skipped; one whose box lies inside it and whose pixels are all in range
-  // gives its minimum at once. Only blocks across the rectangle's edges are read pixel by pixel.
-  // The margin keeps both shortcuts on the safe side of the per-pixel test's rounding.
+  // gives its minimum at once. Only blocks across the rectangle's edges are read pixel by pixel,
+  // after the others. The margin keeps both shortcuts on the safe side of the per-pixel test's
+  // rounding.
+  struct EdgeBlock {
+    float min_m;
+    int by, bx;
+  };
+  thread_local std::vector<EdgeBlock> edges;
+  edges.clear();
   constexpr double kMargin = 1e-9;
   constexpr int kB = ObstacleMap::kBlock;
   const double ext_x = std::abs(a.x) * ha + std::abs(n.x) * hc;
@@ -436,10 +721,19 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
         if (best < stop_below_m) return best;
         continue;
       }
-      if (scan(std::max(iu0, bx * kB), std::min(iu1, bx * kB + kB - 1), std::max(iv0, by * kB),
-               std::min(iv1, by * kB + kB - 1))) {
-        return best;
-      }
+      edges.push_back({m, by, bx});
+    }
+  }
+  // The blocks across the edges, closest first: once the best so far is no farther than a
+  // block's closest pixel, that block and every later one are skipped.
+  std::sort(edges.begin(), edges.end(), [](const EdgeBlock& x, const EdgeBlock& y) {
+    return x.min_m != y.min_m ? x.min_m < y.min_m : x.by != y.by ? x.by < y.by : x.bx < y.bx;
+  });
+  for (const EdgeBlock& e : edges) {
+    if (!(e.min_m < fbest)) break;
+    if (scan(std::max(iu0, e.bx * kB), std::min(iu1, e.bx * kB + kB - 1),
+             std::max(iv0, e.by * kB), std::min(iv1, e.by * kB + kB - 1))) {
+      return best;
     }
   }
   return best;

@@ -18,6 +18,7 @@
 // deepest reading on its border.
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -89,6 +90,11 @@ struct ObstacleMap {
   cv::Mat coarse_m;
   cv::Mat coarse_px;
   cv::Mat coarse_lateral_m;
+  /// The same cells over the known pixels only (readings inside the workspace): the depth of
+  /// each cell's closest known pixel (CV_32FC1, +inf where it has none) and the pixel (CV_32SC2,
+  /// (u, v), (-1, -1) where none), the first in raster order among equals (FindSceneTops).
+  cv::Mat coarse_known_m;
+  cv::Mat coarse_known_px;
   /// Side of the blocks [px] that let MinDepthUnder skip or settle whole blocks of pixels.
   static constexpr int kBlock = 8;
   /// ceil(width / kBlock) x ceil(height / kBlock) blocks: the minimum of depth_m over each block
@@ -103,6 +109,11 @@ struct ObstacleMap {
   double min_depth_m = 0.0;
   double max_depth_m = 0.0;
   double max_lateral_m = 0.0;
+  /// The largest lateral_m of the pixels whose lateral_m exceeds their depth_m (walls outside the
+  /// workspace deeper than the rim) [m], 0 if there is none; +inf (not known) in a map not made
+  /// by MakeObstacleMap. MinDepthUnder projects its rectangle no deeper than this and the depth
+  /// range it reads.
+  double max_raised_lateral_m = std::numeric_limits<double>::infinity();
   /// (u - cx) / fx for every column u, (v - cy) / fy for every row v.
   std::vector<double> xn, yn;
   Intrinsics intrinsics;
