@@ -63,7 +63,7 @@ void BM_PlanSimAdapted(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanSimAdapted)->Unit(benchmark::kMillisecond);
 
-// DBP+ (Method::kDbpPlus), target <= 5 ms median on one core (issue 10): with the paper's
+// DBP+ (Method::kDbpPlus), target <= 5 ms median on one core: with the paper's
 // options, and with the four options of the simulation's sweeps (fixtures/planners/*.yaml).
 void BM_PlanDbpPlus(benchmark::State& state, bool sim_options) {
   cv::setNumThreads(1);
