@@ -7,6 +7,7 @@ option(DBP_BUILD_BENCHMARKS "Build the Google Benchmark programs in tests/benchm
 option(DBP_BUILD_TOOLS "Build the command-line tools (dbp)" ON)
 option(DBP_BUILD_SIM "Build the Bullet validation world (sim/)" ON)
 option(DBP_BUILD_PYTHON "Build the Python package dbp (pybind11) in python/" ON)
+option(DBP_BUILD_ANN "Build the ANN baseline (Method::kAnn, dbp-train) with LibTorch (Debian: libtorch-dev)" OFF)
 option(DBP_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (Clang only; implies ASan + UBSan)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -25,6 +26,9 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
+if(DBP_BUILD_ANN)
+  find_package(Torch REQUIRED)
+endif()
 
 add_subdirectory(lib)
 

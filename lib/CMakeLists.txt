@@ -15,7 +15,17 @@ add_library(dbp
   src/config.cpp
   src/json.cpp
   src/overlay.cpp
+  src/ann.cpp
+  src/ann_plan.cpp
 )
+# The ANN baseline's network needs LibTorch; without it a stub says the build has none.
+if(DBP_BUILD_ANN)
+  target_sources(dbp PRIVATE src/ann_net.cpp)
+  target_include_directories(dbp SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+  target_link_libraries(dbp PRIVATE ${TORCH_LIBRARIES})
+else()
+  target_sources(dbp PRIVATE src/ann_stub.cpp)
+endif()
 add_library(dbp::dbp ALIAS dbp)
 target_compile_features(dbp PUBLIC cxx_std_17)
 target_include_directories(dbp PUBLIC

@@ -31,7 +31,8 @@ target_link_libraries(dbpsim
   PUBLIC dbp::dbp PkgConfig::BULLET
   PRIVATE embree PkgConfig::URDFDOM yaml-cpp opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(dbpsim PUBLIC DBP_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/robots"
-                                         DBP_SCENARIOS_DIR="${PROJECT_SOURCE_DIR}/fixtures/scenarios")
+                                         DBP_SCENARIOS_DIR="${PROJECT_SOURCE_DIR}/fixtures/scenarios"
+                                 PRIVATE DBP_MODELS_DIR="${PROJECT_SOURCE_DIR}/fixtures/models")
 dbp_set_warnings(dbpsim)
 
 if(DBP_BUILD_TOOLS)

@@ -1,7 +1,8 @@
 // The `dbp` command: plans grasps on a depth image from files and prints or writes the result.
 //
 //   dbp plan --depth FILE --intrinsics FILE [--depth-scale S] [--roi u0,v0,u1,v1] [--mask FILE]
-//            [--background FILE] [--method dbp|dbp+|pca|random] [--config FILE.yaml] [--seed N]
+//            [--background FILE] [--method dbp|dbp+|pca|random|ann] [--model FILE.dbpann]
+//            [--config FILE.yaml] [--seed N]
 //            [--top N] [--json FILE|-] [--overlay FILE.png] [--debug-dir DIR]
 //   dbp config --print-defaults | --config FILE.yaml
 //   dbp --version
@@ -22,6 +23,7 @@
 #include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
 
+#include "dbp/ann.h"
 #include "dbp/config.h"
 #include "dbp/io.h"
 #include "dbp/json.h"
@@ -30,6 +32,9 @@
 
 #ifndef DBP_VERSION
 #define DBP_VERSION "unknown"
+#endif
+#ifndef DBP_DEFAULT_ANN_MODEL
+#define DBP_DEFAULT_ANN_MODEL "fixtures/models/ann-v1.dbpann"
 #endif
 
 namespace {
@@ -54,6 +59,7 @@ struct PlanArgs {
   std::string background;
   std::string avoid;
   std::string method;
+  std::string model;
   std::string config;
   std::string seed;
   int top = 5;
@@ -250,6 +256,13 @@ int RunPlan(const PlanArgs& args) {
       throw UsageError("--seed: expected an integer in [0, 2^64 - 1], got '" + args.seed + "'");
     }
   }
+  if (!args.model.empty() && options.method != dbp::Method::kAnn) {
+    throw UsageError("--model: only method ann reads a model (the method is " +
+                     std::string(dbp::ToString(options.method)) + ")");
+  }
+  if (options.method == dbp::Method::kAnn) {
+    options.ann.model = dbp::LoadAnnModel(args.model.empty() ? DBP_DEFAULT_ANN_MODEL : args.model);
+  }
   options.Validate();
 
   dbp::PlanInput input;
@@ -351,8 +364,11 @@ int Main(int argc, char** argv) {
                    "(camera frame; dbp-sim's {avoid}): no grasp point within them");
   CLI::Option* method =
       plan->add_option("--method", args.method,
-                       "dbp, dbp+ (DBP with a gripper footprint check), pca or random "
-                       "(overrides the config)");
+                       "dbp, dbp+ (DBP with a gripper footprint check), pca, random or ann "
+                       "(the ANN baseline; needs a build with DBP_BUILD_ANN) (overrides the "
+                       "config)");
+  plan->add_option("--model", args.model,
+                   "ANN model file (method ann; default: the shipped " DBP_DEFAULT_ANN_MODEL ")");
   plan->add_option("--config", args.config, "YAML planner options (dbp config --print-defaults)");
   CLI::Option* seed =
       plan->add_option("--seed", args.seed, "Seed of the random baseline (overrides the config)");

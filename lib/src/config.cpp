@@ -315,7 +315,7 @@ PlannerOptions LoadPlannerConfig(const std::string& path, const PlannerOptions& 
 std::string ToYaml(const PlannerOptions& o) {
   std::ostringstream os;
   os << "# DBP planner options. Units are in the key names (_m metres, _px pixels).\n"
-     << "method: " << ToString(o.method) << "  # dbp | dbp+ | pca | random\n"
+     << "method: " << ToString(o.method) << "  # dbp | dbp+ | pca | random | ann\n"
      << "seed: " << o.seed << "  # seed of the random baseline\n"
      << "grasps_per_cluster: " << o.grasps_per_cluster << "  # >= 1\n"
      << "filter:\n"

@@ -12,6 +12,7 @@
 #include "dbp/baselines.h"
 #include "dbp/check.h"
 #include "candidates_internal.h"
+#include "ann_internal.h"
 #include "dbp_plus_internal.h"
 
 namespace dbp {
@@ -91,6 +92,7 @@ const char* ToString(Method method) {
     case Method::kPca: return "pca";
     case Method::kRandom: return "random";
     case Method::kDbpPlus: return "dbp+";
+    case Method::kAnn: return "ann";
   }
   return "unknown";
 }
@@ -100,12 +102,13 @@ Method ParseMethod(const std::string& text, const std::string& field) {
   if (text == "pca") return Method::kPca;
   if (text == "random") return Method::kRandom;
   if (text == "dbp+") return Method::kDbpPlus;
+  if (text == "ann") return Method::kAnn;
   if (text == "oracle") {
     throw std::invalid_argument(field + ": 'oracle' reads the simulated world's ground truth and "
                                 "runs only in dbp-sim (run or trial --method oracle); a depth "
                                 "image alone has no world");
   }
-  throw std::invalid_argument(field + " must be one of dbp, dbp+, pca, random, got '" + text + "'");
+  throw std::invalid_argument(field + " must be one of dbp, dbp+, pca, random, ann, got '" + text + "'");
 }
 
 const char* ToString(PlanStatus status) {
@@ -131,6 +134,7 @@ void PlannerOptions::Validate() const {
   reach.Validate();
   footprint.Validate();
   plus.Validate();
+  ann.Validate();
 }
 
 bool InAvoidPlace(const std::vector<AvoidPlace>& avoid, const Eigen::Vector3d& p_CG) {
@@ -181,6 +185,11 @@ PlanResult Plan(const PlanInput& input, const PlannerOptions& options) {
   const cv::Mat depth_m = WithoutFarReadings(input.depth_m);
 
   PlanResult result;
+  if (options.method == Method::kAnn) {
+    internal::PlanAnn(depth_m, input, options, result);
+    result.timing_ms["total"] = MsSince(t_total);
+    return result;
+  }
   PlanDiagnostics& diag = result.diagnostics;
 
   auto t = Clock::now();

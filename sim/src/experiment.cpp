@@ -274,6 +274,12 @@ PlannerOptions ScenarioPlannerOptions(const Scenario& scenario, const std::strin
   return planner;
 }
 
+std::string DefaultAnnModelPath() { return std::string(DBP_MODELS_DIR) + "/ann-v1.dbpann"; }
+
+std::shared_ptr<const AnnModel> LoadSweepAnnModel(const std::string& path) {
+  return LoadAnnModel(path.empty() ? DefaultAnnModelPath() : path);
+}
+
 SweepPlan PrepareSweep(const SweepOptions& options) {
   options.Validate();
   SweepPlan plan;
@@ -288,17 +294,22 @@ SweepPlan PrepareSweep(const SweepOptions& options) {
 
   std::vector<std::string> modes = options.gmm_modes;
   if (modes.empty()) modes.push_back(ToString(planner.evaluator.gmm_mode));
+  std::shared_ptr<const AnnModel> ann_model;  // loaded once, shared by every ann cell
   for (const MethodSpec& spec : ResolveMethodSpecs(options.methods, "--method")) {
     // The mixture matters to DBP-like methods and to external planners that read {config}.
     const bool has_mixture =
         spec.external ? spec.uses_config
-                      : !spec.oracle && spec.method != Method::kPca && spec.method != Method::kRandom;
+                      : !spec.oracle && spec.method != Method::kPca &&
+                            spec.method != Method::kRandom && spec.method != Method::kAnn;
+    const bool ann = !spec.external && !spec.oracle && spec.method == Method::kAnn;
+    if (ann && !ann_model) ann_model = LoadSweepAnnModel(options.ann_model);
     for (const std::string& mode : has_mixture ? modes : std::vector<std::string>{"-"}) {
       SweepPlan::Cell cell;
       cell.method = spec;
       cell.variant = mode;
       cell.round.planner = planner;
       if (!spec.external && !spec.oracle) cell.round.planner.method = spec.method;
+      if (ann) cell.round.planner.ann.model = ann_model;
       if (has_mixture) cell.round.planner.evaluator.gmm_mode = ParseGmmMode(mode, "--gmm");
       cell.round.noise = plan.noise;
       cell.round.max_attempts = options.max_attempts;

@@ -40,6 +40,7 @@ struct RunArgs {
   std::string external_dir;
   bool keep_external = false;
   std::string frames;
+  std::string ann_model;
   bool failure_memory = false;
   double avoid_radius_m = SweepOptions().avoid_radius_m;
   std::string descent = SweepOptions().descent;
@@ -127,6 +128,10 @@ int RunSweepCommand(const RunArgs& args, const std::string& command_line) {
   options.external.work_dir = args.external_dir;
   options.external.keep_files = args.keep_external;
   options.frames_dir = args.frames;
+  options.ann_model = args.ann_model;
+  // Each job plans on its own thread: LibTorch's intra-op threads would only compete with the
+  // other jobs (and method ann's plan time is measured on one core, docs/ann.md).
+  dbp::SetAnnThreads(1);
   options.failure_memory = args.failure_memory;
   options.avoid_radius_m = args.avoid_radius_m;
   options.descent = args.descent;
@@ -231,7 +236,8 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
                   "Built-in scenario (table-20, bin-45, cosmetics) or a scenario YAML file")
       ->required();
   cmd->add_option("--method", args->methods,
-                  "Planner: dbp, pca, random, oracle (the world's ground truth) or "
+                  "Planner: dbp, dbp+, pca, random, ann (the ANN baseline, a build with "
+                  "DBP_BUILD_ANN), oracle (the world's ground truth) or "
                   "external:'COMMAND' (named external-1, external-2, ... in order) or "
                   "external:'NAME=COMMAND' (NAME: a-z, then a-z 0-9 . -); repeat for several; "
                   "docs/experiments.md lists the COMMAND placeholders and the answer's schema")
@@ -244,6 +250,8 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
                   "Depth noise: none, or stages joined by '+' (gaussian, gamma, dropout, "
                   "quantise)")
       ->capture_default_str();
+  cmd->add_option("--ann-model", args->ann_model,
+                  "Model of method ann (default: the shipped fixtures/models/ann-v1.dbpann)");
   cmd->add_option("--config", args->config,
                   "Planner options YAML over the scenario's planner section (default: "
                   "fixtures/planners/<scenario>.yaml when it exists)");

@@ -29,6 +29,7 @@ struct TrialArgs {
   std::string method = "dbp";
   std::string json_path;
   std::string config_path;
+  std::string ann_model;
   std::string noise = "none";
   int max_attempts = RoundOptions().max_attempts;
   int max_failures = RoundOptions().max_consecutive_failures;
@@ -53,6 +54,10 @@ int RunTrialCommand(const TrialArgs& args) {
                                 "check-external for one call)");
   }
   if (!method.oracle) options.planner.method = method.method;
+  if (!method.oracle && method.method == Method::kAnn) {
+    dbp::SetAnnThreads(1);
+    options.planner.ann.model = LoadSweepAnnModel(args.ann_model);
+  }
   options.noise.models = ParseNoiseModels(args.noise, "--noise");
   options.max_attempts = args.max_attempts;
   options.max_consecutive_failures = args.max_failures;
@@ -110,6 +115,8 @@ std::function<int()> AddTrialCommand(CLI::App& app) {
   cmd->add_option("--method", args->method,
                   "Grasp planner: a dbp plan method (dbp, pca, random, ...) or oracle");
   cmd->add_option("--json", args->json_path, "Write the round (every attempt) as JSON here");
+  cmd->add_option("--ann-model", args->ann_model,
+                  "Model of method ann (default: the shipped fixtures/models/ann-v1.dbpann)");
   cmd->add_option("--config", args->config_path,
                   "Planner options YAML (over the scenario's planner section)");
   cmd->add_option("--noise", args->noise,

@@ -359,15 +359,15 @@ TEST(Planner, RejectsBadInputNamingTheField) {
 TEST(PlannerOptions, DefaultsAreValid) { EXPECT_NO_THROW(PlannerOptions().Validate()); }
 
 TEST(Method, ParsesAndPrints) {
-  for (Method m : {Method::kDbp, Method::kPca, Method::kRandom}) {
+  for (Method m : {Method::kDbp, Method::kPca, Method::kRandom, Method::kAnn}) {
     EXPECT_EQ(ParseMethod(ToString(m)), m);
   }
   try {
-    ParseMethod("ann", "--method");
+    ParseMethod("cnn", "--method");
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("--method"), std::string::npos);
-    EXPECT_NE(std::string(e.what()).find("'ann'"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("'cnn'"), std::string::npos);
   }
 }
 

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "dbp/ann.h"
 #include "dbp/io.h"
 #include "fixture.h"
 
@@ -363,6 +364,25 @@ TEST_F(SimCliTest, RelativePathsInACommandAreRelativeToTheWorkingDirectory) {
   o = Sim({"check-external", command, "--scenario", "table-20"}, dir_.string());
   EXPECT_EQ(o.code, 3) << o.out << o.err;  // no ./planner.py there: the planner fails
   EXPECT_NE(o.out.find("planner_error"), std::string::npos) << o.out;
+}
+
+TEST_F(SimCliTest, AnnMethodWithABadModelOrWithoutTheBuildIsBadInput) {
+  const std::vector<std::string> base = {"run", "--scenario", "table-20", "--seeds", "1",
+                                         "--method", "ann", "--out", Path("ann")};
+  std::vector<std::string> with_model = base;
+  const std::string foreign = Path("foreign.dbpann");
+  std::ofstream(foreign) << "not a model";
+  with_model.insert(with_model.end(), {"--ann-model", foreign});
+  if (!AnnAvailable()) {
+    ExpectBadInput(base, {"this build has no ANN"});
+    ExpectBadInput({"trial", "--scenario", "table-20", "--seed", "1", "--method", "ann"},
+                   {"this build has no ANN"});
+    return;
+  }
+  ExpectBadInput(with_model, {foreign, "not a DBP ANN model"});
+  ExpectBadInput({"trial", "--scenario", "table-20", "--seed", "1", "--method", "ann",
+                  "--ann-model", Path("missing.dbpann")},
+                 {Path("missing.dbpann")});
 }
 
 }  // namespace

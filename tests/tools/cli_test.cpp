@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "dbp/ann.h"
 #include "dbp/config.h"
 #include "dbp/io.h"
 #include "fixture.h"
@@ -394,7 +395,7 @@ TEST_F(CliTest, BadOptionValuesNameTheOption) {
   ExpectBadInput(Example({"--depth-scale", "0"}), {"--depth-scale", "0"});
   ExpectBadInput(Example({"--depth-scale", "abc"}), {"--depth-scale", "abc"});
   ExpectBadInput(Example({"--top", "0"}), {"--top", "0"});
-  ExpectBadInput(Example({"--method", "ann"}), {"--method", "'ann'"});
+  ExpectBadInput(Example({"--method", "cnn"}), {"--method", "'cnn'"});
   ExpectBadInput(Example({"--seed", "-1"}), {"--seed", "-1"});
   ExpectBadInput(Example({"--seed", "x"}), {"--seed", "x"});
   ExpectBadInput(Example({"--json", Path("no/such/dir/plan.json")}), {"no/such/dir/plan.json"});
@@ -429,6 +430,39 @@ TEST_F(CliTest, BadFilesNeverCrash) {
   const std::string npy =
       Write("bad.npy", std::string("\x93NUMPY\x01\x00\x10\x00{'descr': '<i8'", 24));
   ExpectBadInput({"plan", "--depth", npy, "--intrinsics", intrinsics_}, {npy});
+}
+
+}  // namespace
+}  // namespace dbp
+
+namespace dbp {
+namespace {
+
+TEST_F(CliTest, AnnModelErrorsExitWith2NamingTheFile) {
+  const std::string missing = Path("missing.dbpann");
+  if (!AnnAvailable()) {
+    ExpectBadInput(Example({"--method", "ann"}), {"this build has no ANN", "DBP_BUILD_ANN"});
+    ExpectBadInput(Example({"--method", "ann", "--model", missing}), {"this build has no ANN"});
+    return;
+  }
+  ExpectBadInput(Example({"--method", "ann", "--model", missing}), {missing});
+  const std::string foreign = Write("foreign.dbpann", "not a model at all");
+  ExpectBadInput(Example({"--method", "ann", "--model", foreign}), {foreign, "not a DBP ANN model"});
+  const std::string truncated = Write("truncated.dbpann", std::string("DBPANN1\n\x10\x00\x00\x00{\"archi", 19));
+  ExpectBadInput(Example({"--method", "ann", "--model", truncated}), {truncated, "truncated"});
+  ExpectBadInput(Example({"--method", "dbp", "--model", foreign}), {"--model", "only method ann"});
+}
+
+TEST_F(CliTest, AnnPlansWithAGivenModel) {
+  if (!AnnAvailable()) GTEST_SKIP() << "built without DBP_BUILD_ANN";
+  const std::string model = Path("seeded.dbpann");
+  SaveAnnModel(model, AnnModel(3));
+  const std::string json = Path("plan.json");
+  const Outcome run = Dbp(Example({"--method", "ann", "--model", model, "--json", json}));
+  ASSERT_TRUE(run.code == 0 || run.code == 3) << run.err;
+  const std::string text = ReadText(json);
+  EXPECT_NE(text.find("\"method\": \"ann\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"ann_network\""), std::string::npos) << text;
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "dbp/ann.h"
 #include "dbp/candidates.h"
 #include "dbp/ddi.h"
 #include "dbp/dbp_plus.h"
@@ -27,11 +28,13 @@
 
 namespace dbp {
 
-/// kDbpPlus is DBP+ (dbp_plus.h), a planner of its own beside the paper's DBP.
-enum class Method { kDbp, kPca, kRandom, kDbpPlus };
-/// "dbp", "pca", "random" or "dbp+".
+/// kDbpPlus is DBP+ (dbp_plus.h), a planner of its own beside the paper's DBP; kAnn is the
+/// paper's ANN baseline (ann.h), which needs a build with DBP_BUILD_ANN and a model.
+enum class Method { kDbp, kPca, kRandom, kDbpPlus, kAnn };
+/// "dbp", "pca", "random", "dbp+" or "ann".
 const char* ToString(Method method);
-/// Parses "dbp", "dbp+", "pca" or "random"; throws std::invalid_argument naming `field` otherwise.
+/// Parses "dbp", "dbp+", "pca", "random" or "ann"; throws std::invalid_argument naming `field`
+/// otherwise.
 Method ParseMethod(const std::string& text, const std::string& field = "method");
 
 struct PlannerOptions {
@@ -51,6 +54,8 @@ struct PlannerOptions {
   /// DBP+ only: the gripper its footprint check uses, and its candidates and ranking.
   FootprintOptions footprint;
   DbpPlusOptions plus;
+  /// ANN only (ann.h): the model and how its best cells become grasps.
+  AnnOptions ann;
 
   /// Validates every stage's options; throws std::invalid_argument naming the field (with its
   /// stage prefix, e.g. "dbscan.eps_px") and the value.

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -143,6 +144,8 @@ struct SweepOptions {
   /// written is counted and reported (SweepResult::frames_failed) and the sweep goes on.
   /// Default empty (none).
   std::string frames_dir;
+  /// The model of method ann (ann.h). Empty (default) = the shipped kDefaultAnnModel.
+  std::string ann_model;
 
   /// Throws std::invalid_argument naming the field ("--methods", "--jobs", ...) and the value.
   void Validate() const;
@@ -337,6 +340,14 @@ std::string DefaultPlannerConfigPath(const Scenario& scenario);
 /// none). Throws std::invalid_argument or dbp::IoError naming the file and field.
 PlannerOptions ScenarioPlannerOptions(const Scenario& scenario, const std::string& config_path,
                                       std::string* config_source = nullptr);
+
+/// The ANN model shipped with the project (fixtures/models/, docs/ann.md).
+std::string DefaultAnnModelPath();
+
+/// Loads the model of method ann: `path`, or DefaultAnnModelPath() when it is empty. Throws
+/// std::invalid_argument (dbp::AnnModelError) naming the file, or saying that the build has no
+/// ANN.
+std::shared_ptr<const AnnModel> LoadSweepAnnModel(const std::string& path);
 
 /// Validates the options, loads the scenario and the planner config and lists the cells. Throws
 /// std::invalid_argument (or dbp::IoError for an unreadable config file) naming the field or file.
