@@ -17,6 +17,7 @@ add_library(dbp
   src/overlay.cpp
   src/ann.cpp
   src/ann_plan.cpp
+  src/ann_dataset.cpp
 )
 # The ANN baseline's network needs LibTorch; without it a stub says the build has none.
 if(DBP_BUILD_ANN)

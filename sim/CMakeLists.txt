@@ -23,6 +23,7 @@ add_library(dbpsim
   src/summary.cpp
   src/sweep_files.cpp
   src/plots.cpp
+  src/dataset.cpp
 )
 add_library(dbp::sim ALIAS dbpsim)
 target_compile_features(dbpsim PUBLIC cxx_std_17)
@@ -37,7 +38,8 @@ dbp_set_warnings(dbpsim)
 
 if(DBP_BUILD_TOOLS)
   add_executable(dbp_sim_cli tools/dbp_sim_main.cpp tools/trial_command.cpp tools/run_command.cpp
-                             tools/external_command.cpp)
+                             tools/external_command.cpp tools/dataset_command.cpp)
+  target_include_directories(dbp_sim_cli PRIVATE ${PROJECT_SOURCE_DIR}/tools)
   set_target_properties(dbp_sim_cli PROPERTIES OUTPUT_NAME dbp-sim)
   target_link_libraries(dbp_sim_cli PRIVATE dbp::sim CLI11::CLI11 opencv_imgcodecs yaml-cpp)
   target_compile_definitions(dbp_sim_cli PRIVATE DBP_VERSION="${PROJECT_VERSION}")

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -294,14 +295,7 @@ std::vector<OracleCandidate> Oracle::Candidates(const Posed& o, int id) const {
   return out;
 }
 
-PlanResult Oracle::Plan(World& world, const PlanInput& input) {
-  ValidateAvoidPlaces(input.avoid);
-  counts_ = OracleCounts();
-  PlanResult result;
-  const CameraSpec& camera = scene_.camera;
-  const Intrinsics& k = camera.intrinsics;
-  const Eigen::Isometry3d X_CW = camera.X_WC.inverse();
-
+std::vector<Oracle::Visible> Oracle::VisibleObjects(World& world) const {
   // Visible objects (noise-free id image), highest first.
   const Frame frame = world.Render();
   std::map<int, int> pixels;
@@ -311,11 +305,6 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
       if (row[c] > 0) ++pixels[row[c]];
     }
   }
-  struct Visible {
-    int id;
-    double top;
-    double bottom;
-  };
   std::vector<Visible> visible;
   for (const auto& [id, n] : pixels) {
     if (n < options_.min_visible_px || !world.IsPresent(id)) continue;
@@ -331,20 +320,75 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
   }
   std::stable_sort(visible.begin(), visible.end(),
                    [](const Visible& a, const Visible& b) { return a.top > b.top; });
-  counts_.objects_visible = static_cast<int>(visible.size());
+  return visible;
+}
 
-  const btCollisionWorld& cw = world.dynamics_world();
-  const double start_z = SceneTop(cw) + options_.start_clearance_m + gripper_.FingerTipOffsetFromTcp();
-  const double z_min = options_.tip_clearance_m + options_.clearance_m;
+Oracle::Descent Oracle::MakeDescent(const World& world) const {
+  Descent d;
+  d.start_z = SceneTop(world.dynamics_world()) + options_.start_clearance_m +
+              gripper_.FingerTipOffsetFromTcp();
+  d.z_min = options_.tip_clearance_m + options_.clearance_m;
   // The sweep shapes: every gripper box grown by the clearance.
-  std::vector<std::unique_ptr<btBoxShape>> shapes;
   for (const PosedGripperBox& b :
        GripperBoxesAt(gripper_, TopDownPose(Eigen::Vector3d::Zero(), 0.0), gripper_.MaxOpening())) {
     auto box = std::make_unique<btBoxShape>(
         Bt(Eigen::Vector3d(0.5 * b.size_m + Eigen::Vector3d::Constant(options_.clearance_m))));
     box->setMargin(0.001);
-    shapes.push_back(std::move(box));
+    d.shapes.push_back(std::move(box));
   }
+  return d;
+}
+
+double Oracle::ReachOf(const World& world, const Descent& d, const OracleCandidate& c,
+                       double limit) const {
+  const btCollisionWorld& cw = world.dynamics_world();
+  const Eigen::Vector3d top_p(c.centre_xy.x(), c.centre_xy.y(), d.start_z);
+  const std::vector<PosedGripperBox> from =
+      GripperBoxesAt(gripper_, TopDownPose(top_p, c.yaw_rad), c.width_m);
+  // The palm's boxes come first (GripperBoxesAt): the part most often blocked, so most
+  // candidates need one sweep.
+  double reach = d.z_min;
+  for (std::size_t b = 0; b < from.size() && reach <= limit; ++b) {
+    Eigen::Isometry3d to = from[b].X_WB;
+    to.translation().z() -= d.start_z - d.z_min;
+    const double f = SweepFraction(cw, *d.shapes[b], Bt(from[b].X_WB), Bt(to));
+    reach = std::max(reach, d.start_z - f * (d.start_z - d.z_min));
+  }
+  return reach;
+}
+
+Grasp Oracle::ToGrasp(const OracleCandidate& c, double reach_z) const {
+  const Intrinsics& k = scene_.camera.intrinsics;
+  const Eigen::Isometry3d X_CW = scene_.camera.X_WC.inverse();
+  Grasp g;
+  g.cluster_id = c.object_id;
+  g.p_CG = X_CW * Eigen::Vector3d(c.centre_xy.x(), c.centre_xy.y(), reach_z);
+  const Eigen::Vector3d x_C =
+      X_CW.linear() * Eigen::Vector3d(std::cos(c.yaw_rad), std::sin(c.yaw_rad), 0.0);
+  const Eigen::Vector3d z_C = X_CW.linear() * Eigen::Vector3d(0.0, 0.0, -1.0);
+  g.R_CG.col(0) = x_C;
+  g.R_CG.col(1) = z_C.cross(x_C);
+  g.R_CG.col(2) = z_C;
+  g.center_px = cv::Point2d(k.fx * g.p_CG.x() / g.p_CG.z() + k.cx,
+                            k.fy * g.p_CG.y() / g.p_CG.z() + k.cy);
+  double angle = std::atan2(x_C.y(), x_C.x()) * 180.0 / M_PI;
+  angle = std::fmod(angle + 360.0, 180.0);
+  g.angle_deg = angle >= 180.0 ? 0.0 : angle;
+  g.width_m = c.width_m;
+  g.width_px = k.fx * c.width_m / g.p_CG.z();
+  g.reach_depth_m = g.p_CG.z();
+  g.score = c.cost;
+  return g;
+}
+
+PlanResult Oracle::Plan(World& world, const PlanInput& input) {
+  ValidateAvoidPlaces(input.avoid);
+  counts_ = OracleCounts();
+  PlanResult result;
+  const Eigen::Isometry3d X_CW = scene_.camera.X_WC.inverse();
+  const std::vector<Visible> visible = VisibleObjects(world);
+  counts_.objects_visible = static_cast<int>(visible.size());
+  const Descent descent = MakeDescent(world);
 
   struct Found {
     OracleCandidate c;
@@ -366,20 +410,8 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
         continue;
       }
       ++counts_.swept;
-      const Eigen::Vector3d top_p(c.centre_xy.x(), c.centre_xy.y(), start_z);
-      const Eigen::Vector3d bottom_p(c.centre_xy.x(), c.centre_xy.y(), z_min);
-      const std::vector<PosedGripperBox> from =
-          GripperBoxesAt(gripper_, TopDownPose(top_p, c.yaw_rad), c.width_m);
-      // The palm's boxes come first (GripperBoxesAt): the part most often blocked, so most
-      // candidates need one sweep.
-      double reach = z_min;
       const double limit = obj.top - required;
-      for (std::size_t b = 0; b < from.size() && reach <= limit; ++b) {
-        Eigen::Isometry3d to = from[b].X_WB;
-        to.translation().z() -= start_z - z_min;
-        const double f = SweepFraction(cw, *shapes[b], Bt(from[b].X_WB), Bt(to));
-        reach = std::max(reach, start_z - f * (start_z - z_min));
-      }
+      const double reach = ReachOf(world, descent, c, limit);
       if (reach > limit) {
         ++counts_.blocked;
         continue;
@@ -419,29 +451,38 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
     result.message = os.str();
     return result;
   }
-
-  const OracleCandidate& c = chosen->c;
-  Grasp g;
-  g.cluster_id = c.object_id;
-  g.p_CG = X_CW * Eigen::Vector3d(c.centre_xy.x(), c.centre_xy.y(), chosen->reach_z);
-  const Eigen::Vector3d x_C =
-      X_CW.linear() * Eigen::Vector3d(std::cos(c.yaw_rad), std::sin(c.yaw_rad), 0.0);
-  const Eigen::Vector3d z_C = X_CW.linear() * Eigen::Vector3d(0.0, 0.0, -1.0);
-  g.R_CG.col(0) = x_C;
-  g.R_CG.col(1) = z_C.cross(x_C);
-  g.R_CG.col(2) = z_C;
-  g.center_px = cv::Point2d(k.fx * g.p_CG.x() / g.p_CG.z() + k.cx,
-                            k.fy * g.p_CG.y() / g.p_CG.z() + k.cy);
-  double angle = std::atan2(x_C.y(), x_C.x()) * 180.0 / M_PI;
-  angle = std::fmod(angle + 360.0, 180.0);
-  g.angle_deg = angle >= 180.0 ? 0.0 : angle;
-  g.width_m = c.width_m;
-  g.width_px = k.fx * c.width_m / g.p_CG.z();
-  g.reach_depth_m = g.p_CG.z();
-  g.score = c.cost;
-  result.grasps.push_back(g);
+  result.grasps.push_back(ToGrasp(chosen->c, chosen->reach_z));
   result.status = PlanStatus::kOk;
   return result;
+}
+
+std::vector<Grasp> Oracle::AntipodalGrasps(World& world, int max_per_object) {
+  if (max_per_object < 1) {
+    throw std::invalid_argument("AntipodalGrasps: max_per_object must be >= 1, got " +
+                                std::to_string(max_per_object));
+  }
+  std::vector<Grasp> out;
+  const Descent descent = MakeDescent(world);
+  for (const Visible& obj : VisibleObjects(world)) {
+    const double required = std::min(options_.min_grip_depth_m, 0.6 * (obj.top - obj.bottom));
+    const double limit = obj.top - required;
+    const Posed posed = Pose(world, obj.id);
+    const double cone = std::atan(options_.pad_friction * scene_.objects[obj.id - 1].friction);
+    int taken = 0;
+    // Candidates come antipodal first (Candidates' order): the first non-antipodal one ends them.
+    for (const OracleCandidate& c : Candidates(posed, obj.id)) {
+      if (!c.antipodal || taken >= max_per_object) break;
+      if (c.extent_m + 2.0 * options_.min_opening_margin_m > gripper_.MaxOpening()) continue;
+      const double reach = ReachOf(world, descent, c, limit);
+      if (reach > limit) continue;
+      OracleCandidate at = c;
+      at.normal_angle_rad = NormalAngleAt(posed, c, reach);
+      if (at.normal_angle_rad > cone) continue;
+      out.push_back(ToGrasp(at, reach));
+      ++taken;
+    }
+  }
+  return out;
 }
 
 OracleOptions OracleOptionsFor(const TrialOptions& trial) {

@@ -9,6 +9,7 @@
 //   dbp-sim run    --scenario NAME|FILE --method M [--method M2 ...] --seeds A-B [--jobs J]
 //                  [--noise MODEL] [--config PLANNER.yaml] [--shard i/N] [--gmm MODE ...] --out DIR
 //   dbp-sim merge  DIR... --out DIR
+//   dbp-sim dataset --scenario NAME|FILE --seeds A-B --out DIR [--frames N] [--noise MODEL]
 //
 // Exit codes: 0 done, 1 a file could not be written or another run-time failure, 2 bad input (an
 // invalid scenario, option value or file, or a malformed command line; the message names it).
@@ -26,6 +27,7 @@
 #include "dbp/sim/noise.h"
 #include "dbp/sim/scenario.h"
 #include "dbp/sim/world.h"
+#include "dataset_command.h"
 #include "external_command.h"
 #include "run_command.h"
 #include "trial_command.h"
@@ -166,15 +168,17 @@ int main(int argc, char** argv) {
   for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + QuoteArgument(argv[i]);
   const std::function<int()> run_sweep = dbp::sim::cli::AddRunCommand(app, command_line);
   const std::function<int()> run_merge = dbp::sim::cli::AddMergeCommand(app, command_line);
+  const std::function<int()> run_dataset = dbp::sim::cli::AddDatasetCommand(app);
+  CLI::App* dataset = app.get_subcommand("dataset");
   CLI::App* run = app.get_subcommand("run");
   CLI::App* merge = app.get_subcommand("merge");
   CLI::App* check = app.get_subcommand("check-external");
 
   const std::string first = argc >= 2 ? argv[1] : "";
   if (!first.empty() && first[0] != '-' && first != "render" && first != "trial" &&
-      first != "run" && first != "merge" && first != "check-external") {
+      first != "run" && first != "merge" && first != "check-external" && first != "dataset") {
     std::cerr << "dbp-sim: error: unknown command '" << argv[1]
-              << "' (expected render, trial, run, merge or check-external)\n";
+              << "' (expected render, trial, run, merge, check-external or dataset)\n";
     return 2;
   }
   try {
@@ -188,6 +192,7 @@ int main(int argc, char** argv) {
     if (run->parsed()) return run_sweep();
     if (merge->parsed()) return run_merge();
     if (check->parsed()) return run_check();
+    if (dataset->parsed()) return run_dataset();
     return run_trial();
   } catch (const std::invalid_argument& e) {
     std::cerr << "dbp-sim: error: " << e.what() << "\n";

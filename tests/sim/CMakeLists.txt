@@ -12,6 +12,7 @@ dbp_add_test(sim_round_test round_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_robustness_test robustness_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_experiment_test experiment_test.cpp LIBS dbp::sim opencv_imgcodecs)
 dbp_add_test(sim_external_test external_test.cpp LIBS dbp::sim)
+dbp_add_test(sim_dataset_test dataset_test.cpp LIBS dbp::sim)
 # Grasp success as a gate (default run) and the seed sweeps (label stress, not in the default run).
 dbp_add_test(sim_threshold_test threshold_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_stress_test stress_test.cpp LIBS dbp::sim LABELS stress)

@@ -27,6 +27,7 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,8 @@
 #include "dbp/sim/gripper.h"
 #include "dbp/sim/trial.h"
 #include "dbp/sim/world.h"
+
+class btBoxShape;
 
 namespace dbp::sim {
 
@@ -127,7 +130,32 @@ class Oracle {
   /// Every candidate of object `id` in the order the oracle tries them (no sweep), for tests.
   std::vector<OracleCandidate> Candidates(const World& world, int id) const;
 
+  /// Every visible object's collision-free antipodal grasps on `world` as it is now (the sweep
+  /// and the antipodal test at the reach, as Plan does), at most `max_per_object` per object in
+  /// the oracle's order (best first), highest object first: the labels of the ANN's training
+  /// data (sim/dataset.h). The grasps are in the camera frame; cluster_id is the object id and
+  /// score the candidate's cost. Throws std::invalid_argument if max_per_object < 1.
+  std::vector<Grasp> AntipodalGrasps(World& world, int max_per_object);
+
  private:
+  struct Visible {
+    int id;
+    double top;
+    double bottom;
+  };
+  // Where the descent sweeps start and end, and the gripper's grown boxes.
+  struct Descent {
+    double start_z = 0.0;
+    double z_min = 0.0;
+    std::vector<std::unique_ptr<btBoxShape>> shapes;
+  };
+  std::vector<Visible> VisibleObjects(World& world) const;
+  Descent MakeDescent(const World& world) const;
+  // The lowest TCP height the whole gripper reaches above candidate `c` (it stops sweeping once
+  // above `limit`).
+  double ReachOf(const World& world, const Descent& descent, const OracleCandidate& c,
+                 double limit) const;
+  Grasp ToGrasp(const OracleCandidate& c, double reach_z) const;
   struct Mesh {
     std::vector<Eigen::Vector3d> vertices;  // object frame
     std::vector<Eigen::Vector3i> triangles;
