@@ -21,7 +21,7 @@ add_library(dbp
 )
 # The ANN baseline's network needs LibTorch; without it a stub says the build has none.
 if(DBP_BUILD_ANN)
-  target_sources(dbp PRIVATE src/ann_net.cpp)
+  target_sources(dbp PRIVATE src/ann_net.cpp src/ann_train.cpp)
   target_include_directories(dbp SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(dbp PRIVATE ${TORCH_LIBRARIES})
 else()

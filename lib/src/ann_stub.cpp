@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "dbp/ann.h"
+#include "dbp/ann_train.h"
 
 namespace dbp {
 namespace {
@@ -27,6 +28,11 @@ int64_t AnnModel::ParameterCount() const { NoAnn("AnnModel"); }
 std::vector<float> AnnModel::Weights() const { NoAnn("AnnModel"); }
 void AnnModel::SetWeights(const std::vector<float>&) { NoAnn("AnnModel"); }
 AnnMaps AnnModel::Predict(const AnnInput&) const { NoAnn("AnnModel"); }
+
+AnnTrainResult TrainAnn(const AnnDataset&, const AnnTrainOptions&,
+                        const std::function<void(const AnnLosses&)>&) {
+  NoAnn("TrainAnn");
+}
 
 std::shared_ptr<const AnnModel> LoadAnnModel(const std::string& path) {
   NoAnn("method ann (model " + path + ")");
