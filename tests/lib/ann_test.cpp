@@ -9,6 +9,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "dbp/io.h"
 #include "dbp/planner.h"
@@ -106,6 +107,18 @@ TEST(AnnModelFile, ForeignFileIsRefusedByName) {
   const fs::path tiny = test::TempDir("ann_test") / "tiny.dbpann";
   Write(tiny, "DBPA");  // a prefix of the magic: truncated, not foreign
   ExpectModelError([&] { ReadAnnModelInfo(tiny.string()); }, {tiny.string(), "truncated"});
+}
+
+fs::path ShippedModel() { return test::FixturesDir() / "models" / "ann-v1.dbpann"; }
+
+TEST(ShippedModel, HeaderAndRecordAreReadableInEveryBuild) {
+  const nlohmann::json info = nlohmann::json::parse(ReadAnnModelInfo(ShippedModel().string()));
+  // fixtures/models/README.md: how it was made.
+  EXPECT_EQ(info.at("seed"), 1);
+  EXPECT_EQ(info.at("frames"), 800);
+  EXPECT_EQ(info.at("threads"), 2);
+  EXPECT_NE(info.at("command").get<std::string>().find("dbp-train"), std::string::npos);
+  EXPECT_GT(info.at("final_losses").at("total").get<double>(), 0.0);
 }
 
 class AnnNetwork : public ::testing::Test {
@@ -225,6 +238,24 @@ TEST_F(AnnNetwork, LowQualityEverywhereIsNoGraspWithTheReason) {
   const PlanResult r = Plan(in, options);
   EXPECT_EQ(r.status, PlanStatus::kNoGrasp);
   EXPECT_NE(r.message.find("ann.min_quality"), std::string::npos) << r.message;
+}
+
+TEST_F(AnnNetwork, ShippedModelLoadsAndGraspsAnObjectOfASimFrame) {
+  const std::shared_ptr<const AnnModel> model = LoadAnnModel(ShippedModel().string());
+  EXPECT_EQ(model->ParameterCount(), 42740);
+  // A flat table 0.85 m away with a 40 x 60 mm box top 30 mm above it: the best cell lies on it.
+  PlanInput in;
+  in.depth_m = test::FlatDepth(640, 480, 0.85f);
+  test::AddBoxTop(in.depth_m, 300, 220, 330, 262, 0.82f);
+  in.intrinsics = test::TestIntrinsics(640, 480);
+  PlannerOptions options;
+  options.method = Method::kAnn;
+  options.ann.model = model;
+  const PlanResult r = Plan(in, options);
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+  const Grasp& g = r.grasps.front();
+  EXPECT_TRUE(cv::Rect(300, 220, 30, 42).contains(g.center_px)) << g.center_px;
+  EXPECT_NEAR(g.reach_depth_m, 0.84, 1e-6);
 }
 
 TEST(AnnPlan, WithoutAModelOrWithoutTheBuildOptionTheErrorSaysSo) {
