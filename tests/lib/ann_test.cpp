@@ -97,7 +97,7 @@ TEST(AnnInput, HeightIsAboveTheMedianAndZeroOutsideTheWorkspace) {
 TEST(AnnModelFile, MissingFileIsNamed) {
   const std::string path = (test::TempDir("ann_test") / "no_such_model.dbpann").string();
   ExpectModelError([&] { ReadAnnModelInfo(path); }, {path, "dbp-ann-v1"});
-  ExpectModelError([&] { LoadAnnModel(path); }, {path});
+  if (AnnAvailable()) ExpectModelError([&] { LoadAnnModel(path); }, {path});
 }
 
 TEST(AnnModelFile, ForeignFileIsRefusedByName) {
