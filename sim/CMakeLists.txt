@@ -23,6 +23,7 @@ add_library(dbpsim
   src/summary.cpp
   src/sweep_files.cpp
   src/plots.cpp
+  src/dataset.cpp
 )
 add_library(dbp::sim ALIAS dbpsim)
 target_compile_features(dbpsim PUBLIC cxx_std_17)
@@ -31,12 +32,14 @@ target_link_libraries(dbpsim
   PUBLIC dbp::dbp PkgConfig::BULLET
   PRIVATE embree PkgConfig::URDFDOM yaml-cpp opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(dbpsim PUBLIC DBP_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/robots"
-                                         DBP_SCENARIOS_DIR="${PROJECT_SOURCE_DIR}/fixtures/scenarios")
+                                         DBP_SCENARIOS_DIR="${PROJECT_SOURCE_DIR}/fixtures/scenarios"
+                                 PRIVATE DBP_MODELS_DIR="${PROJECT_SOURCE_DIR}/fixtures/models")
 dbp_set_warnings(dbpsim)
 
 if(DBP_BUILD_TOOLS)
   add_executable(dbp_sim_cli tools/dbp_sim_main.cpp tools/trial_command.cpp tools/run_command.cpp
-                             tools/external_command.cpp)
+                             tools/external_command.cpp tools/dataset_command.cpp)
+  target_include_directories(dbp_sim_cli PRIVATE ${PROJECT_SOURCE_DIR}/tools)
   set_target_properties(dbp_sim_cli PROPERTIES OUTPUT_NAME dbp-sim)
   target_link_libraries(dbp_sim_cli PRIVATE dbp::sim CLI11::CLI11 opencv_imgcodecs yaml-cpp)
   target_compile_definitions(dbp_sim_cli PRIVATE DBP_VERSION="${PROJECT_VERSION}")

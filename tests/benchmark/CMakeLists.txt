@@ -18,6 +18,9 @@ endfunction()
 dbp_add_benchmark(planner_benchmark planner_benchmark.cpp)
 dbp_add_benchmark(clustering_benchmark clustering_benchmark.cpp)
 dbp_add_benchmark(evaluator_benchmark evaluator_benchmark.cpp)
+if(DBP_BUILD_ANN)
+  dbp_add_benchmark(ann_benchmark ann_benchmark.cpp)
+endif()
 
 if(DBP_BUILD_SIM AND TARGET dbp::sim)
   # The multi-hull mesh bin takes about a minute per case: left out of the smoke runs.
