@@ -1,5 +1,5 @@
 // The ANN baseline's plan (Method::kAnn: input preparation, network, best cells) on seeded
-// synthetic 640x480 clutter frames, one thread. Target (issue 11): <= 20 ms per frame. The
+// synthetic 640x480 clutter frames, one thread. Target: <= 20 ms per frame. The
 // weights do not change the time (the network has no data-dependent branches), so a seeded
 // network stands in for the shipped one.
 #include <benchmark/benchmark.h>
