@@ -6,8 +6,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <random>
+#include <set>
 #include <string>
 
+#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
 #include "dbp/types.h"
@@ -24,6 +26,24 @@ inline std::filesystem::path TempDir(const std::string& name) {
   std::filesystem::path dir = std::filesystem::path(DBP_BINARY_DIR) / "test-tmp" / name;
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  return dir;
+}
+
+/// The running test's own scratch folder, build/test-tmp/<prefix>_<test name>: emptied the first
+/// time the test asks for it, kept on later calls, so that tests of one program can share helpers
+/// and still run in parallel (ctest runs each test case as its own process).
+inline std::filesystem::path TestTempDir(const std::string& prefix) {
+  static std::set<std::string> made;
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = prefix + "_" + (info ? info->name() : "none");
+  for (char& c : name) {
+    if (c == '/') c = '_';  // parametrised tests
+  }
+  const std::filesystem::path dir = std::filesystem::path(DBP_BINARY_DIR) / "test-tmp" / name;
+  if (made.insert(name).second) {
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+  }
   return dir;
 }
 

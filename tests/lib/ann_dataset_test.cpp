@@ -53,7 +53,7 @@ TEST(AnnLabels, ATinyGraspStillMarksItsCentreCellAndLaterGraspsWin) {
 
 // A two-sample dataset of 48 x 32 frames in a fresh directory.
 fs::path TinyDataset(const std::string& name) {
-  const fs::path dir = test::TempDir("ann_dataset_test") / name;
+  const fs::path dir = test::TestTempDir("ann_dataset_test") / name;
   fs::remove_all(dir);
   AnnDatasetWriter w(dir.string(), 48, 32, {{"note", "tiny"}});
   for (int i = 0; i < 2; ++i) {
@@ -99,7 +99,7 @@ void ExpectRefused(const fs::path& dir, std::initializer_list<std::string> parts
 }
 
 TEST(AnnDataset, MissingOrMismatchedFilesAreRefusedByName) {
-  const fs::path none = test::TempDir("ann_dataset_test") / "empty";
+  const fs::path none = test::TestTempDir("ann_dataset_test") / "empty";
   fs::create_directories(none);
   ExpectRefused(none, {"no dataset.json"});
   ExpectRefused(none / "nowhere", {"not a directory"});

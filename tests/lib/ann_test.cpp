@@ -41,7 +41,7 @@ void ExpectModelError(F f, std::initializer_list<std::string> parts) {
 
 // A model file written by SaveAnnModel (needs the network) or, in a build without it, none.
 fs::path GoodModelFile(const std::string& name) {
-  const fs::path path = test::TempDir("ann_test") / name;
+  const fs::path path = test::TestTempDir("ann_test") / name;
   AnnModel model(7);
   SaveAnnModel(path.string(), model, R"({"note": "test"})");
   return path;
@@ -95,16 +95,16 @@ TEST(AnnInput, HeightIsAboveTheMedianAndZeroOutsideTheWorkspace) {
 }
 
 TEST(AnnModelFile, MissingFileIsNamed) {
-  const std::string path = (test::TempDir("ann_test") / "no_such_model.dbpann").string();
+  const std::string path = (test::TestTempDir("ann_test") / "no_such_model.dbpann").string();
   ExpectModelError([&] { ReadAnnModelInfo(path); }, {path, "dbp-ann-v1"});
   if (AnnAvailable()) ExpectModelError([&] { LoadAnnModel(path); }, {path});
 }
 
 TEST(AnnModelFile, ForeignFileIsRefusedByName) {
-  const fs::path path = test::TempDir("ann_test") / "foreign.pt";
+  const fs::path path = test::TestTempDir("ann_test") / "foreign.pt";
   Write(path, std::string("PK\x03\x04", 4) + "archive/data.pkl not a dbp model");
   ExpectModelError([&] { ReadAnnModelInfo(path.string()); }, {path.string(), "not a DBP ANN model"});
-  const fs::path tiny = test::TempDir("ann_test") / "tiny.dbpann";
+  const fs::path tiny = test::TestTempDir("ann_test") / "tiny.dbpann";
   Write(tiny, "DBPA");  // a prefix of the magic: truncated, not foreign
   ExpectModelError([&] { ReadAnnModelInfo(tiny.string()); }, {tiny.string(), "truncated"});
 }
@@ -143,7 +143,7 @@ TEST_F(AnnNetwork, SaveThenLoadGivesTheSameWeightsBitForBit) {
 
 TEST_F(AnnNetwork, TruncatedFileIsRefusedByName) {
   const std::string good = Bytes(GoodModelFile("to_truncate.dbpann"));
-  const fs::path path = test::TempDir("ann_test") / "truncated.dbpann";
+  const fs::path path = test::TestTempDir("ann_test") / "truncated.dbpann";
   for (std::size_t keep : {std::size_t{10}, std::size_t{100}, good.size() / 2, good.size() - 1}) {
     Write(path, good.substr(0, keep));
     ExpectModelError([&] { LoadAnnModel(path.string()); }, {path.string(), "truncated"});
@@ -155,7 +155,7 @@ TEST_F(AnnNetwork, TruncatedFileIsRefusedByName) {
 TEST_F(AnnNetwork, DamagedWeightsFailTheChecksum) {
   std::string bytes = Bytes(GoodModelFile("to_damage.dbpann"));
   bytes[bytes.size() - 100] ^= 0x01;
-  const fs::path path = test::TempDir("ann_test") / "damaged.dbpann";
+  const fs::path path = test::TestTempDir("ann_test") / "damaged.dbpann";
   Write(path, bytes);
   ExpectModelError([&] { LoadAnnModel(path.string()); }, {path.string(), "checksum"});
 }
@@ -169,7 +169,7 @@ TEST_F(AnnNetwork, WrongShapesAndArchitectureAreNamed) {
     s.replace(at, from.size(), to);
     return s;
   };
-  const fs::path path = test::TempDir("ann_test") / "reshaped.dbpann";
+  const fs::path path = test::TestTempDir("ann_test") / "reshaped.dbpann";
   // e2's weight as [16, 32, 3, 3]: same header length, a shape of another network.
   const std::string e2 = R"("name":"e2.weight","shape":[32,16,3,3])";
   Write(path, replaced(e2, R"("name":"e2.weight","shape":[16,32,3,3])"));

@@ -53,7 +53,7 @@ TEST(AnnDatasetFromTheWorld, WritesCleanAndNoisyFramesWithLabelsOnTheObjects) {
   o.frames_per_seed = 2;
   o.noise = "gaussian";
   o.max_grasps_per_object = 3;
-  o.out_dir = (test::TempDir("sim_dataset_test") / "train").string();
+  o.out_dir = (test::TempDir("sim_dataset_test_write") / "train").string();
   fs::remove_all(o.out_dir);
   int calls = 0;
   const DatasetReport r = MakeAnnDataset(o, [&](uint64_t done, uint64_t total, const DatasetReport&) {
@@ -91,7 +91,7 @@ TEST(AnnDatasetFromTheWorld, WritesCleanAndNoisyFramesWithLabelsOnTheObjects) {
 TEST(AnnDatasetFromTheWorld, RefusesHeldOutObjectsByName) {
   DatasetOptions o;
   o.scenario = "cosmetics";
-  o.out_dir = (test::TempDir("sim_dataset_test") / "refused").string();
+  o.out_dir = (test::TempDir("sim_dataset_test_refused") / "refused").string();
   try {
     MakeAnnDataset(o);
     ADD_FAILURE() << "accepted held-out objects";
