@@ -76,7 +76,8 @@ SimplifiedHull SimplifyHull(const std::vector<Eigen::Vector3d>& points, int max_
   const std::vector<Eigen::Vector3d>& v = full.vertices_m;
   SimplifiedHull out;
   out.hull_vertices = static_cast<int>(v.size());
-  if (static_cast<int>(v.size()) <= std::max(4, tolerance_m > 0.0 ? 4 : max_vertices)) {
+  const int count = static_cast<int>(v.size());
+  if (count <= 4 || (tolerance_m == 0.0 && count <= max_vertices)) {
     out.points_m = v;
     return out;
   }
