@@ -14,6 +14,7 @@ add_library(dbpsim
   src/noise.cpp
   src/gripper.cpp
   src/trial.cpp
+  src/grasp_bench.cpp
   src/oracle.cpp
   src/round.cpp
   src/planner_gripper.cpp

@@ -116,6 +116,8 @@ class TrialOptions:
     min_finger_gap_m: float
     dynamic_margin_m: float
     freeze_distant_objects: bool
+    freeze_when_clear: bool
+    clear_margin_m: float
     def __init__(self, **fields: Any) -> None: ...
     def validate(self) -> None: ...
     def to_dict(self) -> Dict[str, Any]: ...
@@ -205,6 +207,7 @@ class SweepOptions:
     external_timeout_s: float
     descent: str
     push_force_limit_n: float
+    freeze_when_clear: bool
     frames_dir: str
     def __init__(self, **fields: Any) -> None: ...
     def validate(self) -> None: ...

@@ -362,6 +362,8 @@ void BindTrials(py::module_& m) {
       .Field("min_finger_gap_m", &TrialOptions::min_finger_gap_m, "[m]")
       .Field("dynamic_margin_m", &TrialOptions::dynamic_margin_m, "[m]")
       .Field("freeze_distant_objects", &TrialOptions::freeze_distant_objects, "")
+      .Field("freeze_when_clear", &TrialOptions::freeze_when_clear, "")
+      .Field("clear_margin_m", &TrialOptions::clear_margin_m, "[m]")
       .Finish(&CallValidate<TrialOptions>);
 
   py::class_<TrialResult>(m, "TrialResult", "Everything a trial did (trial.h).")
@@ -535,6 +537,8 @@ void BindSweeps(py::module_& m) {
           "time-out of one external planner call [s]")
       .Field("descent", &SweepOptions::descent, "'push', 'stop' or 'abort'")
       .Field("push_force_limit_n", &SweepOptions::push_force_limit_n, "[N]")
+      .Field("freeze_when_clear", &SweepOptions::freeze_when_clear,
+             "TrialOptions.freeze_when_clear")
       .Field("frames_dir", &SweepOptions::frames_dir, "save every attempt's frame here ('' = no)")
       .Finish(&CallValidate<SweepOptions>);
 

@@ -319,6 +319,7 @@ SweepPlan PrepareSweep(const SweepOptions& options) {
       if (spec.oracle) cell.round.planner_label = kOracleMethod;
       cell.round.trial.on_descent_contact = ParseDescentContactPolicy(options.descent, "--descent");
       cell.round.trial.push_force_limit_n = options.push_force_limit_n;
+      cell.round.trial.freeze_when_clear = options.freeze_when_clear;
       cell.round.Validate();
       plan.cells.push_back(std::move(cell));
     }

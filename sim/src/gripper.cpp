@@ -21,8 +21,13 @@
 #include <LinearMath/btTransformUtil.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include "bullet_convert.h"
+
 namespace dbp::sim {
 namespace {
+
+using internal::Bt;
+using internal::Eig;
 
 constexpr double kAxisTolerance = 1e-4;  // |cos| tolerance for "parallel" and "perpendicular"
 
@@ -156,22 +161,6 @@ double Gap(const GripperModel& m, double q_left, double q_right) {
   const auto left = Extent(m.left, LinkPose(m.left_joint, q_left), o, x);
   const auto right = Extent(m.right, LinkPose(m.right_joint, q_right), o, x);
   return right.first - left.second;
-}
-
-btVector3 Bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
-Eigen::Vector3d Eig(const btVector3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
-
-btTransform Bt(const Eigen::Isometry3d& x) {
-  const Eigen::Quaterniond q(x.linear());
-  return btTransform(btQuaternion(q.x(), q.y(), q.z(), q.w()), Bt(x.translation()));
-}
-
-Eigen::Isometry3d Eig(const btTransform& t) {
-  Eigen::Isometry3d x = Eigen::Isometry3d::Identity();
-  const btQuaternion q = t.getRotation();
-  x.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
-  x.translation() = Eig(t.getOrigin());
-  return x;
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include <BulletDynamics/Dynamics/btRigidBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
 
+#include "bullet_convert.h"
 #include "dbp/sim/camera.h"
 #include "dbp/sim/trial.h"
 
@@ -35,12 +36,7 @@ void CheckRange(const char* field, double v, double lo, double hi, bool open_lo 
   }
 }
 
-btVector3 Bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
-
-btTransform Bt(const Eigen::Isometry3d& x) {
-  const Eigen::Quaterniond q(x.linear());
-  return btTransform(btQuaternion(q.x(), q.y(), q.z(), q.w()), Bt(x.translation()));
-}
+using internal::Bt;
 
 // A convex polygon of at most 3 + 4 vertices (a triangle clipped by four planes).
 struct Polygon {

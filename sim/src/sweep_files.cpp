@@ -59,7 +59,8 @@ json Settings(const SweepPlan& plan, const std::string& version) {
           {"round", RoundSettings(plan.options)},
           {"trial",
            {{"descent", plan.options.descent},
-            {"push_force_limit_n", plan.options.push_force_limit_n}}},
+            {"push_force_limit_n", plan.options.push_force_limit_n},
+            {"freeze_when_clear", plan.options.freeze_when_clear}}},
           {"external", {{"timeout_s", plan.options.external.timeout_s}}},
           {kExternalCommands, ExternalCommands(plan)}};
 }
@@ -118,7 +119,8 @@ json RunInfo(const SweepPlan& plan, const SweepResult& result, const std::string
           {"round", RoundSettings(plan.options)},
           {"trial",
            {{"descent", plan.options.descent},
-            {"push_force_limit_n", plan.options.push_force_limit_n}}},
+            {"push_force_limit_n", plan.options.push_force_limit_n},
+            {"freeze_when_clear", plan.options.freeze_when_clear}}},
           {"external",
            {{"timeout_s", plan.options.external.timeout_s},
             {"max_output_bytes", plan.options.external.max_output_bytes},

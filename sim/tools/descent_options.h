@@ -7,15 +7,20 @@
 
 namespace dbp::sim::cli {
 
-/// Adds --descent (push|stop|abort) and --push-force-limit (N) to `cmd`, writing into the two
-/// variables, whose values are shown as the defaults.
-inline void AddDescentOptions(CLI::App* cmd, std::string* descent, double* push_force_limit_n) {
+/// Adds --descent (push|stop|abort), --push-force-limit (N) and --freeze-when-clear to `cmd`,
+/// writing into the variables, whose values are shown as the defaults.
+inline void AddDescentOptions(CLI::App* cmd, std::string* descent, double* push_force_limit_n,
+                              bool* freeze_when_clear) {
   cmd->add_option("--descent", *descent,
                   "What the descent does on contact: push (on to the reach under a force guard), "
                   "stop (close there) or abort")
       ->capture_default_str();
   cmd->add_option("--push-force-limit", *push_force_limit_n,
                   "Force guard of the pushing descent [N]")
+      ->capture_default_str();
+  cmd->add_option("--freeze-when-clear", *freeze_when_clear,
+                  "Hold the other objects fixed once the lifting gripper and what it carries are "
+                  "clear of them (true or false)")
       ->capture_default_str();
 }
 

@@ -45,6 +45,7 @@ struct RunArgs {
   double avoid_radius_m = SweepOptions().avoid_radius_m;
   std::string descent = SweepOptions().descent;
   double push_force_limit_n = SweepOptions().push_force_limit_n;
+  bool freeze_when_clear = SweepOptions().freeze_when_clear;
   std::string progress = "auto";
   std::string out;
 };
@@ -136,6 +137,7 @@ int RunSweepCommand(const RunArgs& args, const std::string& command_line) {
   options.avoid_radius_m = args.avoid_radius_m;
   options.descent = args.descent;
   options.push_force_limit_n = args.push_force_limit_n;
+  options.freeze_when_clear = args.freeze_when_clear;
   if (args.out.empty()) throw std::invalid_argument("--out: must not be empty");
   if (std::filesystem::exists(args.out) && !std::filesystem::is_directory(args.out)) {
     throw std::invalid_argument("--out: '" + args.out + "' exists and is not a directory");
@@ -276,7 +278,7 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
                   "Make external planners' per-attempt directories here (default $TMPDIR)");
   cmd->add_flag("--keep-external-files", args->keep_external,
                 "Keep external planners' per-attempt directories (inputs, answer, stdout, stderr)");
-  AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n);
+  AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n, &args->freeze_when_clear);
   AddFailureMemoryOptions(cmd, &args->failure_memory, &args->avoid_radius_m);
   cmd->add_option("--frames", args->frames,
                   "Save every attempt's frame with the plan drawn over it (PNG) in this directory");

@@ -39,6 +39,7 @@ struct TrialArgs {
   double avoid_radius_m = RoundOptions().avoid_radius_m;
   std::string descent = "push";
   double push_force_limit_n = TrialOptions().push_force_limit_n;
+  bool freeze_when_clear = TrialOptions().freeze_when_clear;
 };
 
 int RunTrialCommand(const TrialArgs& args) {
@@ -67,6 +68,7 @@ int RunTrialCommand(const TrialArgs& args) {
   options.trial.on_descent_contact = ParseDescentContactPolicy(args.descent, "--descent");
   if (args.abort_on_contact) options.trial.on_descent_contact = DescentContactPolicy::kAbort;
   options.trial.push_force_limit_n = args.push_force_limit_n;
+  options.trial.freeze_when_clear = args.freeze_when_clear;
   options.Validate();
   const GripperModel gripper = SceneGripper(scene);
 
@@ -128,7 +130,7 @@ std::function<int()> AddTrialCommand(CLI::App& app) {
                 "Do not give the planner the empty container as background");
   cmd->add_flag("--abort-on-contact", args->abort_on_contact,
                 "End a trial at the first contact during the descent (the same as --descent abort)");
-  AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n);
+  AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n, &args->freeze_when_clear);
   AddFailureMemoryOptions(cmd, &args->failure_memory, &args->avoid_radius_m);
   return [args]() -> int {
     try {

@@ -12,9 +12,11 @@
 //
 // Counters: pairs = the broadphase's overlapping pairs, manifolds = contact manifolds (one per
 // pair of convex parts whose boxes overlap), points = contact points, steps = physics steps, frozen
-// = objects held fixed in the trial, objects = awake in the trial (present less frozen), attempts =
-// attempts of the round. The populate (drop and settle) of every scenario, mesh-bin included, is
-// sim_benchmark's BM_Populate. Run: build/bin/physics_benchmark [--benchmark_filter=mesh_bin].
+// = objects held fixed in the trial, objects = awake in the trial (present less frozen), clear_at =
+// the step from which the gripper was clear of the rest and held them fixed too (-1: never),
+// attempts = attempts of the round. The populate (drop and settle) of every scenario, mesh-bin
+// included, is sim_benchmark's BM_Populate. Run: build/bin/physics_benchmark
+// [--benchmark_filter=mesh_bin].
 #include <benchmark/benchmark.h>
 
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -37,6 +39,7 @@ void BM_Trial(benchmark::State& state, const char* name) {
   state.counters["steps"] = r.steps;
   state.counters["frozen"] = r.frozen_objects;
   state.counters["objects"] = static_cast<double>(s.world->PresentIds().size()) - r.frozen_objects;
+  state.counters["clear_at"] = r.clear_at_step;
   state.SetLabel(ToString(r.outcome));
 }
 

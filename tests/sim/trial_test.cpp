@@ -334,6 +334,8 @@ TEST(TrialTest, BadOptionsNameTheField) {
       {"trial.hold_time_s", [](TrialOptions& o) { o.hold_time_s = -0.5; }},
       {"trial.min_finger_gap_m", [](TrialOptions& o) { o.min_finger_gap_m = 0.1; }},
       {"trial.reach_xy_m", [](TrialOptions& o) { o.reach_xy_m = Eigen::AlignedBox2d(); }},
+      {"trial.clear_margin_m", [](TrialOptions& o) { o.clear_margin_m = -0.01; }},
+      {"trial.clear_margin_m", [](TrialOptions& o) { o.clear_margin_m = std::nan(""); }},
       {"trial.gripper physics margin_m", [](TrialOptions& o) { o.gripper.margin_m = 1.0; }},
   };
   for (const auto& [field, mutate] : cases) {
@@ -392,6 +394,65 @@ TEST(TrialTest, DistantObjectsAreFrozenAndGivenBack) {
     body.activate(true);
     bench.Step(120);
     EXPECT_NEAR(bench.ObjectPose(far).translation().z(), 0.025, 0.002);
+  }
+}
+
+// freeze_when_clear: a neighbour near the path (awake at the start) is held fixed once the lifted
+// box and the gripper are 2 cm clear of it, given back dynamic afterwards, and the lift ends as
+// it does with every object free.
+TEST(TrialFreezeWhenClearTest, ANeighbourIsHeldOnceTheLiftIsClearAndGivenBack) {
+  TrialResult with[2];
+  for (bool on : {true, false}) {
+    GraspBench bench;
+    const int id = bench.AddBox({0.04, 0.06, 0.1}, At(0, 0, 0.05), 0.2);
+    // 37.5 mm beyond the palm's end along x, inside the 5 cm around the path.
+    const int near = bench.AddBox({0.05, 0.05, 0.05}, At(0.12, 0, 0.025), 0.3);
+    bench.Settle();
+    btRigidBody& body = bench.object_body(near);
+    const Eigen::Isometry3d before = bench.ObjectPose(near);
+    TrialOptions options;
+    options.freeze_when_clear = on;
+    const TrialResult r = RunTrial(bench.world(), Model(), Grasp(0, 0, 0.07, 0.0, 0.06), options);
+    with[on ? 0 : 1] = r;
+    EXPECT_EQ(r.outcome, TrialOutcome::kSuccess) << r.reason;
+    EXPECT_EQ(r.held_ids, std::vector<int>{id});
+    EXPECT_EQ(r.frozen_objects, 0);  // not by distance: it is near the path
+    EXPECT_EQ(r.frozen_when_clear, on ? 1 : 0);
+    if (on) {
+      // Clear at the first check of the lift: after the close and the squeeze, 8 steps in.
+      EXPECT_GT(r.clear_at_step, 0);
+      EXPECT_LT(r.clear_at_step, r.steps / 2);
+    } else {
+      EXPECT_EQ(r.clear_at_step, -1);
+    }
+    EXPECT_DOUBLE_EQ(body.getMass(), 0.3);
+    EXPECT_FALSE(body.isStaticOrKinematicObject());
+    EXPECT_NEAR((bench.ObjectPose(near).translation() - before.translation()).norm(), 0.0, 1e-4);
+  }
+  EXPECT_EQ(with[0].steps, with[1].steps);
+  EXPECT_NEAR(with[0].gap_at_end_m, with[1].gap_at_end_m, 1e-4);
+}
+
+// A tall box 1 cm beside the lifted box (and 5 mm beside the palm) during the whole lift: never
+// clear at 2 cm, so it stays in the physics; with a clearance of 4 mm it is held at once.
+TEST(TrialFreezeWhenClearTest, ANeighbourBesideTheWholeLiftStaysInThePhysics) {
+  for (double margin : {0.02, 0.004}) {
+    GraspBench bench;
+    const int id = bench.AddBox({0.04, 0.06, 0.1}, At(0, 0, 0.05), 0.2);
+    bench.AddBox({0.04, 0.04, 0.4}, At(0, 0.06, 0.2), 0.3);
+    bench.Settle();
+    TrialOptions options;
+    options.clear_margin_m = margin;
+    const TrialResult r = RunTrial(bench.world(), Model(), Grasp(0, 0, 0.07, 0.0, 0.06), options);
+    EXPECT_EQ(r.outcome, TrialOutcome::kSuccess) << r.reason;
+    EXPECT_EQ(r.held_ids, std::vector<int>{id});
+    if (margin > 0.01) {
+      EXPECT_EQ(r.clear_at_step, -1) << "margin " << margin;
+      EXPECT_EQ(r.frozen_when_clear, 0);
+    } else {
+      EXPECT_GT(r.clear_at_step, 0) << "margin " << margin;
+      EXPECT_EQ(r.frozen_when_clear, 1);
+    }
   }
 }
 

@@ -139,6 +139,8 @@ struct SweepOptions {
   std::string descent = "push";
   /// The push's force guard [N] (TrialOptions::push_force_limit_n), in (0, 1e4]. Default 20 N.
   double push_force_limit_n = 20.0;
+  /// TrialOptions::freeze_when_clear. Default true.
+  bool freeze_when_clear = true;
   /// If non-empty, every attempt's frame is saved here as a PNG with the planner's result drawn
   /// over it (DrawOverlay), named FrameFileName(...). Created if missing. A frame that cannot be
   /// written is counted and reported (SweepResult::frames_failed) and the sweep goes on.

@@ -157,6 +157,17 @@ struct TrialOptions {
   /// 0.3 instead of 0.75-1 ms a step). The approximation: an object lifted out from under a
   /// frozen one meets a fixed obstacle. Default true.
   bool freeze_distant_objects = true;
+  /// During the lift and the hold, as soon as the gripper and the objects it touches, their
+  /// bounds grown by clear_margin_m, meet no other moving object's bounds, hold every other object
+  /// fixed too (given back with the others after the trial): from there on the trial concerns
+  /// only the gripper and what it carries. The approximation: a neighbour still moving stops
+  /// for the rest of the trial and goes on in the settle after it, and a carried object that
+  /// falls lands on a fixed pile. Default true (docs/sim.md, "Freezing once clear").
+  bool freeze_when_clear = true;
+  /// The clearance of freeze_when_clear [m], in [0, 1]. Default 0.02 m: ten times the descent's
+  /// contact step, more than Bullet's contact threshold, so no contact with a neighbour is
+  /// pending when the others are held.
+  double clear_margin_m = 0.02;
   /// Bullet parameters of the gripper.
   GripperPhysicsOptions gripper;
 
@@ -184,6 +195,10 @@ struct TrialResult {
   int descent_checks = 0;   ///< contact checks during the descent
   int steps = 0;            ///< physics steps taken (closing, squeeze, lift, hold)
   int frozen_objects = 0;   ///< objects held fixed during the trial (freeze_distant_objects)
+  /// Objects held fixed once the gripper was clear of them (freeze_when_clear), and the step
+  /// (of `steps`) when that happened, -1 if it never did.
+  int frozen_when_clear = 0;
+  int clear_at_step = -1;
   double wall_time_ms = 0.0;  ///< wall-clock time of the trial [ms] (not deterministic)
 };
 
