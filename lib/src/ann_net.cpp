@@ -1,7 +1,12 @@
 // The dbp-ann-v1 network with LibTorch (built with DBP_BUILD_ANN).
 #include "ann_net.h"
 
+#include <mutex>
 #include <sstream>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "ann_internal.h"
 #include "dbp/check.h"
@@ -82,6 +87,22 @@ torch::Tensor InputTensor(const AnnInput& input) {
   return t;
 }
 
+// LibTorch allocates every activation of a forward pass anew (1-2 MB each at 640 x 480) and frees
+// it at the end. With glibc's adaptive thresholds the freed top of the heap is trimmed back to
+// the kernel, so every plan page-faulted its activations in again as fresh zeroed pages: the
+// network took 18-39 ms per frame instead of 9.5 (ann_benchmark, one thread). Keeping up to
+// 256 MB of freed heap and serving blocks below 64 MB from it removes that; it applies to the
+// whole process, once, when the first ANN model is made.
+void KeepFreedMemoryForTheNetwork() {
+#if defined(__GLIBC__)
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mallopt(M_MMAP_THRESHOLD, 64 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  });
+#endif
+}
+
 }  // namespace internal
 
 bool AnnAvailable() { return true; }
@@ -92,6 +113,7 @@ void SetAnnThreads(int threads) {
 }
 
 AnnModel::AnnModel(uint64_t seed) : impl_(std::make_unique<Impl>()) {
+  internal::KeepFreedMemoryForTheNetwork();
   torch::manual_seed(seed);
   impl_->net = internal::AnnNet();
   const std::vector<AnnTensorInfo> layout = AnnTensorLayout();
