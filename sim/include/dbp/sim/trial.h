@@ -157,16 +157,17 @@ struct TrialOptions {
   /// 0.3 instead of 0.75-1 ms a step). The approximation: an object lifted out from under a
   /// frozen one meets a fixed obstacle. Default true.
   bool freeze_distant_objects = true;
-  /// During the lift and the hold, as soon as the gripper and the objects it touches, their
-  /// bounds grown by clear_margin_m, meet no other moving object's bounds, hold every other object
-  /// fixed too (given back with the others after the trial): from there on the trial concerns
-  /// only the gripper and what it carries. The approximation: a neighbour still moving stops
-  /// for the rest of the trial and goes on in the settle after it, and a carried object that
-  /// falls lands on a fixed pile. Default true (docs/sim.md, "Freezing once clear").
+  /// During the lift and the hold, as soon as the gripper and the objects it touches are at least
+  /// clear_margin_m from every other moving object (checked every 8 steps: bounding boxes first,
+  /// then the distance between the shapes), hold every other object fixed too (given back with
+  /// the others after the trial): from there on the trial concerns only the gripper and what it
+  /// carries. The approximation: a neighbour still moving stops for the rest of the trial and
+  /// goes on in the settle after it, and a carried object that falls lands on a fixed pile.
+  /// Default true (docs/sim.md, "Freezing once clear").
   bool freeze_when_clear = true;
   /// The clearance of freeze_when_clear [m], in [0, 1]. Default 0.02 m: ten times the descent's
-  /// contact step, more than Bullet's contact threshold, so no contact with a neighbour is
-  /// pending when the others are held.
+  /// 2 mm contact step, and more than the 6 mm the carried object rises between two checks at
+  /// the lift's top speed.
   double clear_margin_m = 0.02;
   /// Bullet parameters of the gripper.
   GripperPhysicsOptions gripper;
