@@ -1,5 +1,7 @@
 // Conversions between Eigen (the project's types) and Bullet's double-precision vectors and
-// transforms, shared by the simulation's sources.
+// transforms (through a quaternion), for the gripper, the trial, the oracle and GraspBench. The
+// World (world.cpp) keeps its own, which copy the rotation matrix element by element: the
+// recorded poses of every scene depend on those bits.
 #pragma once
 
 #include <LinearMath/btTransform.h>

@@ -419,7 +419,7 @@ TEST(TrialFreezeWhenClearTest, ANeighbourIsHeldOnceTheLiftIsClearAndGivenBack) {
     EXPECT_EQ(r.frozen_objects, 0);  // not by distance: it is near the path
     EXPECT_EQ(r.frozen_when_clear, on ? 1 : 0);
     if (on) {
-      // Clear at the first check of the lift: after the close and the squeeze, 8 steps in.
+      // Clear early: in the lift, within the first half of the trial's steps.
       EXPECT_GT(r.clear_at_step, 0);
       EXPECT_LT(r.clear_at_step, r.steps / 2);
     } else {

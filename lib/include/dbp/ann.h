@@ -86,7 +86,8 @@ std::vector<AnnTensorInfo> AnnTensorLayout();
 /// A network with its weights. Copyable (the copy shares nothing with the original). The first
 /// model of a process raises glibc's mmap and trim thresholds (mallopt: 64 MB and 256 MB) for the
 /// whole process, so that the network's per-call activations are not page-faulted in anew on
-/// every plan (docs/ann.md, "Measured costs": 18-39 ms per frame before, 9.5 ms after).
+/// every plan (docs/ann.md, "Measured costs": the network 18-39 ms per frame before, 9.6-11.9 ms
+/// after).
 class AnnModel {
  public:
   /// A freshly initialised network (LibTorch's default initialisation, seeded by `seed`).
