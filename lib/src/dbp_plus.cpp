@@ -192,6 +192,27 @@ bool Before(const Option& a, const Option& b, double Option::*key) {
   return a.offset < b.offset;
 }
 
+// A candidate's place, for taking again what blocked it.
+struct Blocking {
+  cv::Point2d center_m, dir;
+  double opening_m = 0.0;
+  double top_m = 0.0;
+};
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+// The deepest the tips may go for the palm (footprint `palm`) over an object whose top lies at
+// `top` [m]: the palm's underside (tips - finger length) stays palm_clearance above every
+// surface under it; the object's own top lies under the palm too (a coarse cell may miss it).
+double PalmLimit(const ObstacleMap& map, const FootprintOptions& fo, const DbpPlusOptions& po,
+                 const LateralRect& palm, double top) {
+  const double floor_needed = top + po.min_grip_m;
+  const double under =
+      MinDepthUnder(map, palm, 0.0, top + fo.finger_length_m,
+                    floor_needed - fo.finger_length_m + fo.palm_clearance_m, false);
+  return std::min(under, top) + fo.finger_length_m - fo.palm_clearance_m;
+}
+
 // The local height maxima of a grid of cells (FindTops, FindSceneTops): cell i holds point[i]
 // (x < 0: empty) at depth[i], with rank[i] breaking ties (lower first). A cell is a top when no
 // other cell's point within radius_px(i) of its own is closer (or as close with a lower rank);
@@ -203,12 +224,45 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
   const auto before = [&](std::size_t a, std::size_t b) {
     return depth[a] != depth[b] ? depth[a] < depth[b] : rank[a] < rank[b];
   };
+  // The closest depth among each cell's eight adjacent cells (+inf for the empty ones). Two
+  // points of adjacent cells lie at most 2 cell - 1 px apart along each axis, so within a radius
+  // of at least that times sqrt(2) an adjacent cell closer than the cell itself rules it out: the
+  // first test of the loop below, done for all cells at once.
+  const std::size_t size = static_cast<std::size_t>(cw) * ch;
+  thread_local std::vector<float> key, across, adjacent;
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
+  key.resize(size);
+  across.resize(size);
+  adjacent.resize(size);
+  for (std::size_t i = 0; i < size; ++i) key[i] = point[i].x < 0 ? kInfF : depth[i];
+  for (int cy = 0; cy < ch; ++cy) {
+    const float* k = key.data() + static_cast<std::size_t>(cy) * cw;
+    float* a = across.data() + static_cast<std::size_t>(cy) * cw;
+    for (int cx = 0; cx < cw; ++cx) {
+      const float left = cx > 0 ? k[cx - 1] : kInfF, right = cx + 1 < cw ? k[cx + 1] : kInfF;
+      a[cx] = std::min(std::min(left, right), k[cx]);
+    }
+  }
+  for (int cy = 0; cy < ch; ++cy) {
+    const float* k = key.data() + static_cast<std::size_t>(cy) * cw;
+    const float* up = cy > 0 ? across.data() + static_cast<std::size_t>(cy - 1) * cw : nullptr;
+    const float* down =
+        cy + 1 < ch ? across.data() + static_cast<std::size_t>(cy + 1) * cw : nullptr;
+    float* adj = adjacent.data() + static_cast<std::size_t>(cy) * cw;
+    for (int cx = 0; cx < cw; ++cx) {
+      const float left = cx > 0 ? k[cx - 1] : kInfF, right = cx + 1 < cw ? k[cx + 1] : kInfF;
+      const float vertical = std::min(up ? up[cx] : kInfF, down ? down[cx] : kInfF);
+      adj[cx] = std::min(std::min(left, right), vertical);
+    }
+  }
+  const double adjacent_reach2 = 2.0 * (2 * cell - 1) * (2 * cell - 1);
   std::vector<std::size_t> found;
   for (int cy = 0; cy < ch; ++cy) {
     for (int cx = 0; cx < cw; ++cx) {
       const std::size_t i = static_cast<std::size_t>(cy) * cw + cx;
       if (point[i].x < 0) continue;
       const double radius = radius_px(i);
+      if (adjacent[i] < depth[i] && radius * radius >= adjacent_reach2) continue;
       const int r = static_cast<int>(std::ceil(radius / cell));
       // Whether the cells within `reach` of this one hold a point within the radius that comes
       // first. The adjacent cells and the next ring are tried before the whole disc: on noisy
@@ -447,6 +501,9 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   int blocked[kNumBlocked] = {};
   int num_candidates = 0, clusters_with_grasp = 0, clusters_examined = 0;
   std::vector<Option> chosen;
+  // The candidates the fingers blocked, for the counts of a frame where none clears.
+  thread_local std::vector<Blocking> finger_blocked;
+  finger_blocked.clear();
   for (const int gi : order) {
     if (clusters_with_grasp >= po.max_clusters) break;
     ++clusters_examined;
@@ -524,32 +581,43 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
     for (Option& o : walked) {
       if (beaten(o)) break;  // sorted by bound: so is every later one
       const double top = o.top_m;
-      const cv::Point2d dir = o.dir;
-      const GripperRects rects = MakeGripperRects(fo, o.center_m, dir, o.opening_m);
+      const GripperRects rects = MakeGripperRects(fo, o.center_m, o.dir, o.opening_m);
       const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
+      // The fingers first: they block most candidates, and their small rectangles stop at the
+      // first surface above their limit, where the palm's large one, which rarely blocks, is
+      // read to its end. They are read down to the deepest depth the palm's limit can allow
+      // (below), and what lies deeper than the limit it does allow is dropped afterwards: the
+      // same minimum as when read after the palm. A candidate either check blocks is not clear
+      // whichever comes first; only the counts of what blocked it differ, and they are taken
+      // again in the palm-first order when they are reported (no candidate clears).
+      const double stop = floor_needed + fo.finger_clearance_m;
+      const double far_any = top + fo.finger_length_m + fo.finger_clearance_m;
+      double finger = MinDepthUnder(map, rects.finger[0], 0.0, far_any, stop, false);
+      if (finger >= stop) {
+        finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far_any, stop, false));
+      }
+      if (finger - fo.finger_clearance_m < floor_needed) {
+        ++blocked[kFinger];
+        finger_blocked.push_back({o.center_m, o.dir, o.opening_m, top});
+        continue;
+      }
       // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
       // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
       // palm while another pixel of the cell, as close, lies inside (the property test finds
       // such palms on tall neighbours' edges).
-      const double palm = MinDepthUnder(map, rects.palm, 0.0, top + fo.finger_length_m,
-                                        floor_needed - fo.finger_length_m + fo.palm_clearance_m,
-                                        false);
-      // The object's own pixels lie under the palm; a coarse cell may miss them at the edge.
-      const double palm_limit = std::min(palm, top) + fo.finger_length_m - fo.palm_clearance_m;
+      const double palm_limit = PalmLimit(map, fo, po, rects.palm, top);
       if (palm_limit < floor_needed) {
         ++blocked[kPalm];
         continue;
       }
-      // The bound again with the palm's limit: the fingers need not be checked when even the
-      // deepest tips the palm allows cannot make the candidate one of the best.
+      // The bound again with the palm's limit: the candidate need not go on when even the
+      // deepest tips the palm allows cannot make it one of the best.
       o.pre = pre_score(top, deepest_tip(top, palm_limit));
       if (beaten(o)) continue;
+      // The fingers' minimum over the depths down to the palm's limit (plus the clearance), as
+      // MinDepthUnder reads that range: nothing there, and it is +inf.
       const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
-      const double stop = floor_needed + fo.finger_clearance_m;
-      double finger = MinDepthUnder(map, rects.finger[0], 0.0, far, stop, false);
-      if (finger >= stop) {
-        finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far, stop, false));
-      }
+      if (!(finger <= static_cast<float>(std::min(far, map.max_depth_m)))) finger = kInfinity;
       const double finger_limit = finger - fo.finger_clearance_m;
       if (finger_limit < floor_needed) {
         ++blocked[kFinger];
@@ -601,6 +669,15 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   result.timing_ms["footprint"] = MsSince(t);
 
   if (chosen.empty()) {
+    // Every candidate was checked (none clears, so none was skipped): those the fingers blocked
+    // count as blocked by the palm when the palm blocks them too, as when it is checked first.
+    for (const Blocking& b : finger_blocked) {
+      const GripperRects rects = MakeGripperRects(fo, b.center_m, b.dir, b.opening_m);
+      if (PalmLimit(map, fo, po, rects.palm, b.top_m) < b.top_m + po.min_grip_m) {
+        --blocked[kFinger];
+        ++blocked[kPalm];
+      }
+    }
     std::ostringstream os;
     os << "no DBP+ candidate of the " << clusters_examined
        << " clusters and scene tops examined clears: of " << num_candidates << " candidates, "

@@ -941,6 +941,24 @@ TEST(DbpPlus, NoGraspCountsEveryCandidateOnceByWhatBlockedIt) {
   EXPECT_EQ(avoided, 0) << m;
 }
 
+TEST(DbpPlus, NoGraspCountsACandidateBlockedUnderThePalmAndAFingerAsThePalms) {
+  // A 30 mm block in a 40 mm square hole of a plate 200 mm higher that fills the image (no
+  // grasp on it fits the stroke): the fingers and the palm of every grasp on the block land on
+  // the plate. The message counts such a candidate once, under the palm, whichever footprint is
+  // read first.
+  cv::Mat depth = FlatDepth(kW, kH, 0.45f);
+  AddMetricBox(depth, 0.0, 0.0, 0.04, 0.04, 0.7f);
+  AddMetricBox(depth, 0.0, 0.0, 0.03, 0.03, 0.65f);
+  PlannerOptions o = PlusOptions();
+  o.filter.keep_fraction = 1.0;
+  const PlanResult r = Plan(Input(depth), o);
+  ASSERT_EQ(r.status, PlanStatus::kNoGrasp) << r.grasps.front().p_CG.transpose();
+  const int finger = CountBefore(r.message, "were blocked under a finger");
+  const int palm = CountBefore(r.message, "under the palm");
+  EXPECT_GT(palm, 0) << r.message;
+  EXPECT_EQ(finger, 0) << r.message;
+}
+
 TEST(DbpPlus, BadOptionsAreRefusedByName) {
   const PlanInput in = Input(FlatDepth(kW, kH, 0.7f));
   PlannerOptions o = PlusOptions();
