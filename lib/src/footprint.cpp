@@ -258,14 +258,21 @@ DBP_ALWAYS_INLINE void RowKnownCells(const float* __restrict out, const uint8_t*
 
 // The first closest pixel in raster order of the cell whose columns are [u0, u1): the closest
 // column value, then the first row, then the first column among equals.
+// As one integer per column (the value's bits, which order positive floats and +inf as the
+// floats do, then the row, then the column), so that the smallest key is the first closest pixel
+// and no branch depends on the data: mispredicted branches were most of the cells' cost. The
+// values are obstacle depths, positive or +inf.
 DBP_ALWAYS_INLINE int FirstClosestColumn(const float* c_min, const int* c_row, int u0, int u1) {
-  int best = u0;
-  for (int u = u0 + 1; u < u1; ++u) {
-    const bool first =
-        c_min[u] < c_min[best] || (c_min[u] == c_min[best] && c_row[u] < c_row[best]);
-    best = first ? u : best;
+  uint64_t best = std::numeric_limits<uint64_t>::max();
+  for (int u = u0; u < u1; ++u) {
+    uint32_t bits;
+    std::memcpy(&bits, &c_min[u], sizeof bits);
+    const uint64_t key = (static_cast<uint64_t>(bits) << 32) |
+                         (static_cast<uint64_t>(static_cast<uint32_t>(c_row[u])) << 8) |
+                         static_cast<uint64_t>(u - u0);
+    best = key < best ? key : best;
   }
-  return best;
+  return u0 + static_cast<int>(best & 0xFF);
 }
 
 DBP_ALWAYS_INLINE void RowBlocks(const float* __restrict out, const float* __restrict lateral,
