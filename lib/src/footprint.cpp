@@ -731,12 +731,15 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
       edges.push_back({m, by, bx});
     }
   }
-  // The blocks across the edges, closest first: once the best so far is no farther than a
-  // block's closest pixel, that block and every later one are skipped.
-  std::sort(edges.begin(), edges.end(), [](const EdgeBlock& x, const EdgeBlock& y) {
+  // The blocks across the edges, closest first (then in raster order): once the best so far is
+  // no farther than a block's closest pixel, that block and every later one are skipped. Most
+  // calls read one or two of them, so each next one is selected rather than all sorted.
+  const auto first = [](const EdgeBlock& x, const EdgeBlock& y) {
     return x.min_m != y.min_m ? x.min_m < y.min_m : x.by != y.by ? x.by < y.by : x.bx < y.bx;
-  });
-  for (const EdgeBlock& e : edges) {
+  };
+  for (auto next = edges.begin(); next != edges.end(); ++next) {
+    std::iter_swap(next, std::min_element(next, edges.end(), first));
+    const EdgeBlock& e = *next;
     if (!(e.min_m < fbest)) break;
     if (scan(std::max(iu0, e.bx * kB), std::min(iu1, e.bx * kB + kB - 1),
              std::max(iv0, e.by * kB), std::min(iv1, e.by * kB + kB - 1))) {
