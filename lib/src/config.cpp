@@ -167,22 +167,26 @@ class ConfigReader {
 
  private:
   void ReadFootprint(const YAML::Node& node, const std::string& prefix, FootprintOptions& o) const {
-    ForEach(node, prefix,
-            {"stroke_m", "finger_width_m", "finger_thickness_m", "finger_length_m",
-             "palm_length_m", "palm_width_m", "finger_clearance_m", "palm_clearance_m",
-             "rim_depth_m"},
-            [&](const std::string& name, const YAML::Node& v, const std::string& path) {
-              const double x = Number(v, path);
-              if (name == "stroke_m") o.stroke_m = x;
-              if (name == "finger_width_m") o.finger_width_m = x;
-              if (name == "finger_thickness_m") o.finger_thickness_m = x;
-              if (name == "finger_length_m") o.finger_length_m = x;
-              if (name == "palm_length_m") o.palm_length_m = x;
-              if (name == "palm_width_m") o.palm_width_m = x;
-              if (name == "finger_clearance_m") o.finger_clearance_m = x;
-              if (name == "palm_clearance_m") o.palm_clearance_m = x;
-              if (name == "rim_depth_m") o.rim_depth_m = x;
-            });
+    ForEach(
+        node, prefix,
+        {"stroke_m", "finger_width_m", "finger_thickness_m", "finger_length_m", "palm_length_m",
+         "palm_width_m", "finger_clearance_m", "palm_clearance_m", "rim_depth_m", "hole_reach_px"},
+        [&](const std::string& name, const YAML::Node& v, const std::string& path) {
+          if (name == "hole_reach_px") {
+            o.hole_reach_px = Integer(v, path);
+            return;
+          }
+          const double x = Number(v, path);
+          if (name == "stroke_m") o.stroke_m = x;
+          if (name == "finger_width_m") o.finger_width_m = x;
+          if (name == "finger_thickness_m") o.finger_thickness_m = x;
+          if (name == "finger_length_m") o.finger_length_m = x;
+          if (name == "palm_length_m") o.palm_length_m = x;
+          if (name == "palm_width_m") o.palm_width_m = x;
+          if (name == "finger_clearance_m") o.finger_clearance_m = x;
+          if (name == "palm_clearance_m") o.palm_clearance_m = x;
+          if (name == "rim_depth_m") o.rim_depth_m = x;
+        });
   }
   void ReadDbpPlus(const YAML::Node& node, const std::string& prefix, DbpPlusOptions& o) const {
     ForEach(node, prefix,
@@ -362,8 +366,7 @@ std::string ToYaml(const PlannerOptions& o) {
      << "  # pad width across the closing axis\n"
      << "  finger_thickness_m: " << YamlNumber(o.footprint.finger_thickness_m)
      << "  # along the closing axis, (0, stroke_m)\n"
-     << "  finger_length_m: " << YamlNumber(o.footprint.finger_length_m)
-     << "  # below the palm\n"
+     << "  finger_length_m: " << YamlNumber(o.footprint.finger_length_m) << "  # below the palm\n"
      << "  palm_length_m: " << YamlNumber(o.footprint.palm_length_m)
      << "  # along the closing axis, >= stroke_m + 2 finger_thickness_m\n"
      << "  palm_width_m: " << YamlNumber(o.footprint.palm_width_m)
@@ -374,11 +377,12 @@ std::string ToYaml(const PlannerOptions& o) {
      << "  # surfaces under the palm this far below it, [0, 0.1]\n"
      << "  rim_depth_m: " << YamlNumber(o.footprint.rim_depth_m)
      << "  # depth given to pixels without a reading or outside the workspace, 0 = estimate\n"
+     << "  hole_reach_px: " << o.footprint.hole_reach_px
+     << "  # a missing pixel this near readings takes the deepest of them, 0..16, 0 = off\n"
      << "dbp_plus:  # dbp+ only: candidates, reach and ranking\n"
      << "  top_radius_m: " << YamlNumber(o.plus.top_radius_m) << "  # one top per disc, (0, 1]\n"
      << "  max_tops: " << o.plus.max_tops << "  # tops per cluster besides the centroid, 0..64\n"
-     << "  max_scene_tops: " << o.plus.max_scene_tops
-     << "  # tops outside every cluster, 0..256\n"
+     << "  max_scene_tops: " << o.plus.max_scene_tops << "  # tops outside every cluster, 0..256\n"
      << "  offset_m: " << YamlNumber(o.plus.offset_m)
      << "  # centre offsets across the closing line, 0 (off) or (0, 0.1]\n"
      << "  edge_drop_m: " << YamlNumber(o.plus.edge_drop_m)

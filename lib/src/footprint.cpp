@@ -65,6 +65,7 @@ void FootprintOptions::Validate() const {
   if (!(std::isfinite(rim_depth_m) && rim_depth_m >= 0.0 && rim_depth_m <= 1e4)) {
     Bad("rim_depth_m", rim_depth_m, "0 (estimate) or in (0, 1e4] m");
   }
+  if (hole_reach_px < 0 || hole_reach_px > 16) Bad("hole_reach_px", hole_reach_px, "in [0, 16] px");
 }
 
 namespace {
@@ -306,9 +307,9 @@ DBP_ALWAYS_INLINE void RowBlocks(const float* __restrict out, const float* __res
 // Compiled for each instruction set (isa.h): only comparisons, selects and plain products, no
 // product is added to anything, so no width and no fused multiply-add can round differently.
 DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes,
-                                   const std::vector<int>& root,
-                                   const std::vector<float>& hole_fill, float rim,
-                                   ObstacleMap& map, Columns& col) {
+                                   const std::vector<int>& run_start,
+                                   const std::vector<float>& hole_fill, float rim, ObstacleMap& map,
+                                   Columns& col) {
   constexpr int kC = ObstacleMap::kCell;
   constexpr int kB = ObstacleMap::kBlock;
   constexpr float kFloatInf = std::numeric_limits<float>::infinity();
@@ -338,8 +339,11 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
     if (!hole_fill.empty()) {
       // The obstacle of a pixel without a reading stands where its ray crosses its depth.
       for (int i = holes.row_first[v]; i < holes.row_first[v + 1]; ++i) {
-        const float f = hole_fill[root[i]];
-        for (int u = holes.begin[i]; u < holes.end[i]; ++u) out[u] = lateral[u] = f;
+        const float* f = hole_fill.data() + 2 * run_start[i];
+        for (int u = holes.begin[i]; u < holes.end[i]; ++u, f += 2) {
+          out[u] = f[0];
+          lateral[u] = f[1];
+        }
         map.num_no_reading += holes.end[i] - holes.begin[i];
       }
     }
@@ -409,23 +413,26 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
 }
 
 void MapRows(const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes,
-             const std::vector<int>& root, const std::vector<float>& hole_fill, float rim,
+             const std::vector<int>& run_start, const std::vector<float>& hole_fill, float rim,
              ObstacleMap& map, Columns& col) {
-  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+  MapRowsBody(depth_m, valid, holes, run_start, hole_fill, rim, map, col);
 }
 
 #if DBP_HAVE_X86_KERNELS
 __attribute__((target("avx2"))) void MapRowsAvx2(const cv::Mat& depth_m, const cv::Mat& valid,
-                                                 const Runs& holes, const std::vector<int>& root,
+                                                 const Runs& holes,
+                                                 const std::vector<int>& run_start,
                                                  const std::vector<float>& hole_fill, float rim,
                                                  ObstacleMap& map, Columns& col) {
-  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+  MapRowsBody(depth_m, valid, holes, run_start, hole_fill, rim, map, col);
 }
 
-__attribute__((target("avx512f"))) void MapRowsAvx512(
-    const cv::Mat& depth_m, const cv::Mat& valid, const Runs& holes, const std::vector<int>& root,
-    const std::vector<float>& hole_fill, float rim, ObstacleMap& map, Columns& col) {
-  MapRowsBody(depth_m, valid, holes, root, hole_fill, rim, map, col);
+__attribute__((target("avx512f"))) void MapRowsAvx512(const cv::Mat& depth_m, const cv::Mat& valid,
+                                                      const Runs& holes,
+                                                      const std::vector<int>& run_start,
+                                                      const std::vector<float>& hole_fill,
+                                                      float rim, ObstacleMap& map, Columns& col) {
+  MapRowsBody(depth_m, valid, holes, run_start, hole_fill, rim, map, col);
 }
 #endif
 
@@ -498,7 +505,11 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   // on a real sensor such patches are flying or specular pixels. It becomes part of the hole.
   // The components are labelled run by run (Runs); the areas are summed pixel by pixel in raster
   // order, the order of the per-pixel labelling they replace.
-  std::vector<float> hole_fill;  // the obstacle depth of each hole, by the root of its runs
+  // The obstacle depth and the lateral depth of every pixel without a reading, run by run: run
+  // i's pixels are the pairs from hole_fill[2 run_start[i]] on.
+  thread_local std::vector<float> hole_fill;
+  thread_local std::vector<int> run_start;
+  hole_fill.clear();
   if (num_valid < width * height) {
     FindRuns(valid, 1, runs);
     LabelRuns(runs, false, root);
@@ -574,9 +585,52 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
         }
       }
     }
-    hole_fill.resize(h);
+    std::vector<float> fill(h);
     for (int i = 0; i < h; ++i) {
-      if (root[i] == i) hole_fill[i] = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+      if (root[i] == i) fill[i] = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+    }
+    // In an open hole, a pixel with readings within hole_reach_px (along both axes; inside the
+    // workspace, readings inside it) is a dropout beside them, not a view of something unseen:
+    // it stands where the deepest of them stands, as an enclosed hole does at the deepest reading
+    // on its border, and outside the workspace it rises to the rim there, as a reading does. A
+    // real sensor loses pixels along every depth step, and chains of them join the pile's holes
+    // to the outside and run along the walls' edges, where an obstacle at the rim placed on the
+    // pixel's ray stands over the bin's interior. What lies farther from every reading stays at
+    // the rim on its ray.
+    const int reach = options.hole_reach_px;
+    run_start.resize(h);
+    int total = 0;
+    for (int i = 0; i < h; ++i) {
+      run_start[i] = total;
+      total += runs.end[i] - runs.begin[i];
+    }
+    hole_fill.resize(2 * static_cast<std::size_t>(total));
+    for (int v = 0; v < height; ++v) {
+      const uint8_t* inside = map.inside.ptr<uint8_t>(v);
+      const int v0 = std::max(0, v - reach), v1 = std::min(height - 1, v + reach);
+      for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+        const int r = root[i], b = runs.begin[i], e = runs.end[i];
+        float* out = hole_fill.data() + 2 * static_cast<std::size_t>(run_start[i]);
+        for (int u = b; u < e; ++u, out += 2) {
+          out[0] = out[1] = fill[r];
+          if (!open[r] || reach == 0) continue;
+          const bool in = inside[u] != 0;
+          const int u0 = std::max(0, u - reach), u1 = std::min(width - 1, u + reach);
+          float deep = 0.0f;
+          for (int y = v0; y <= v1; ++y) {
+            const float* d = depth_m.ptr<float>(y);
+            const uint8_t* ok = valid.ptr<uint8_t>(y);
+            const uint8_t* ws = map.inside.ptr<uint8_t>(y);
+            for (int x = u0; x <= u1; ++x) {
+              if (ok[x] && (ws[x] || !in)) deep = std::max(deep, d[x]);
+            }
+          }
+          if (deep > 0.0f) {
+            out[0] = in ? deep : std::min(deep, rim);
+            out[1] = deep;
+          }
+        }
+      }
     }
   }
 
@@ -603,14 +657,14 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   switch (internal::BestIsa()) {
 #if DBP_HAVE_X86_KERNELS
     case internal::Isa::kAvx512:
-      MapRowsAvx512(depth_m, valid, runs, root, hole_fill, rim, map, columns);
+      MapRowsAvx512(depth_m, valid, runs, run_start, hole_fill, rim, map, columns);
       break;
     case internal::Isa::kAvx2:
-      MapRowsAvx2(depth_m, valid, runs, root, hole_fill, rim, map, columns);
+      MapRowsAvx2(depth_m, valid, runs, run_start, hole_fill, rim, map, columns);
       break;
 #endif
     default:
-      MapRows(depth_m, valid, runs, root, hole_fill, rim, map, columns);
+      MapRows(depth_m, valid, runs, run_start, hole_fill, rim, map, columns);
   }
   return map;
 }

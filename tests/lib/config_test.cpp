@@ -175,6 +175,15 @@ TEST(ConfigTest, OutOfRangeValuesAreRefusedByValidate) {
   ExpectConfigError("regions: {top_band_m: 2}\n", {"regions.top_band_m", "2"});
   ExpectConfigError("regions: {band: 2}\n", {"regions.band", "unknown key"});
   ExpectConfigError("evaluator: {c_px: .inf}\n", {"evaluator.c_px", "inf"});
+  ExpectConfigError("footprint: {hole_reach_px: 17}\n", {"footprint.hole_reach_px", "17"});
+  ExpectConfigError("footprint: {hole_reach_px: -1}\n", {"footprint.hole_reach_px", "-1"});
+}
+
+TEST(ConfigTest, ReadsTheHoleReach) {
+  EXPECT_EQ(ParsePlannerConfig("footprint: {hole_reach_px: 4}\n", "t").footprint.hole_reach_px, 4);
+  EXPECT_EQ(ParsePlannerConfig("footprint: {hole_reach_px: 0}\n", "t").footprint.hole_reach_px, 0);
+  ExpectConfigError("footprint: {hole_reach_px: 1.5}\n",
+                    {"footprint.hole_reach_px: expected an integer, got '1.5'"});
 }
 
 TEST(ConfigTest, SyntaxErrorsAndDuplicateKeys) {

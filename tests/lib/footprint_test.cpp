@@ -166,6 +166,7 @@ TEST(ObstacleMap, OutsideTheWorkspaceAndOpenHolesAreObstaclesAtTheRim) {
   ws.roi = cv::Rect(50, 50, 540, 380);
   FootprintOptions o;
   o.rim_depth_m = 0.5;
+  o.hole_reach_px = 0;  // every pixel of an open hole at the rim
   const ObstacleMap map = Map(depth, o, ws);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(100, 100), 0.5f);
   EXPECT_FLOAT_EQ(map.depth_m.at<float>(101, 100), 0.5f);
@@ -182,6 +183,39 @@ TEST(ObstacleMap, OutsideTheWorkspaceAndOpenHolesAreObstaclesAtTheRim) {
   EXPECT_FLOAT_EQ(map.lateral_m.at<float>(10, 10), 0.9f);
   EXPECT_FLOAT_EQ(map.lateral_m.at<float>(100, 100), 0.5f);
   EXPECT_EQ(map.num_no_reading, 63);
+}
+
+// A chain of dropouts that joins a hole outside the workspace is still a dropout where readings
+// lie beside it (within hole_reach_px); the part of an open hole farther from every reading
+// stays at the rim.
+TEST(ObstacleMap, OpenHolesNearReadingsTakeTheDeepestOfThem) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.8f);
+  AddBoxTop(depth, 200, 100, 260, 160, 0.6f);  // a block on the floor, its left edge at u = 200
+  // A dropout chain 2 px wide along the block's left edge, from outside the workspace (v < 50).
+  for (int v = 40; v < 160; ++v) depth.at<float>(v, 199) = depth.at<float>(v, 200) = 0.0f;
+  // A 20 x 20 px hole across the workspace's edge (v = 50): open, mostly far from readings.
+  AddBoxTop(depth, 400, 40, 420, 60, 0.0f);
+  Workspace ws;
+  ws.roi = cv::Rect(50, 50, 540, 380);
+  FootprintOptions o;
+  o.rim_depth_m = 0.5;
+  ASSERT_EQ(o.hole_reach_px, 2);
+  const ObstacleMap map = Map(depth, o, ws);
+  // The chain inside the workspace: the floor beside it (0.8 m), the block's side deepest.
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(120, 199), 0.8f);
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(120, 200), 0.8f);
+  EXPECT_FLOAT_EQ(map.lateral_m.at<float>(120, 200), 0.8f);
+  EXPECT_EQ(map.known.at<uint8_t>(120, 200), 0);
+  // Outside the workspace it rises to the rim where the readings beside it stand, as they do.
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(45, 199), 0.5f);
+  EXPECT_FLOAT_EQ(map.lateral_m.at<float>(45, 199), 0.8f);
+  // The wide hole's pixels far from readings: at the rim on their ray.
+  EXPECT_FLOAT_EQ(map.lateral_m.at<float>(45, 410), 0.5f);
+  // The wide hole: its pixels within 2 px of a reading inside take it, the others the rim.
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(58, 419), 0.8f);  // 1 px from the reading at u = 420
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(55, 410), 0.5f);  // 5 px from every reading
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(58, 410), 0.8f);  // 2 px above row 60's readings
+  EXPECT_FLOAT_EQ(map.depth_m.at<float>(57, 410), 0.5f);  // 3 px
 }
 
 // A hole that readings enclose inside the workspace is a shadow beside a depth edge or a dropout
@@ -331,10 +365,27 @@ ObstacleMap ReferenceMap(const cv::Mat& depth, const Intrinsics& k, const Worksp
     for (int u = 0; u < w; ++u) {
       const float d = depth.at<float>(v, u);
       const int i = labels.at<int>(v, u);
-      const float fill = open[i] || deepest[i] <= 0.0f ? rim : deepest[i];
+      float fill = open[i] || deepest[i] <= 0.0f ? rim : deepest[i], fill_lateral = fill;
       const bool ok = valid.at<uint8_t>(v, u), in = map.inside.at<uint8_t>(v, u);
+      // In an open hole: the deepest reading within hole_reach_px along both axes (inside the
+      // workspace, of the readings inside it), when there is one, raised to the rim outside.
+      if (!ok && open[i]) {
+        float near = 0.0f;
+        for (int y = v - o.hole_reach_px; y <= v + o.hole_reach_px; ++y) {
+          for (int x = u - o.hole_reach_px; x <= u + o.hole_reach_px; ++x) {
+            if (x >= 0 && y >= 0 && x < w && y < h && valid.at<uint8_t>(y, x) &&
+                (map.inside.at<uint8_t>(y, x) || !in)) {
+              near = std::max(near, depth.at<float>(y, x));
+            }
+          }
+        }
+        if (near > 0.0f) {
+          fill = in ? near : std::min(near, rim);
+          fill_lateral = near;
+        }
+      }
       map.depth_m.at<float>(v, u) = !ok ? fill : in ? d : std::min(d, rim);
-      map.lateral_m.at<float>(v, u) = ok ? d : fill;
+      map.lateral_m.at<float>(v, u) = ok ? d : fill_lateral;
       map.known.at<uint8_t>(v, u) = ok && in;
       map.num_no_reading += !ok;
     }
@@ -450,6 +501,7 @@ TEST(ObstacleMap, PropertyEqualsThePixelByPixelDefinition) {
     }
     FootprintOptions o;
     o.rim_depth_m = uniform(0.2, 1.0);
+    o.hole_reach_px = integer(0, 4);
     const ObstacleMap want = ReferenceMap(depth, k, ws, o, static_cast<float>(o.rim_depth_m));
     // In every instruction set the row kernel is compiled for; twice in the first, where the
     // second map reuses the first one's buffers once it is dropped.
@@ -640,7 +692,8 @@ TEST(CheckFootprint, FingersAndPalmSeeTheirOwnObstacles) {
   }
   {
     // Pixels with no reading under a finger: an obstacle at the rim when the hole leaves the
-    // workspace, at the floor when the floor encloses it.
+    // workspace (where no reading lies within footprint.hole_reach_px), at the floor when the
+    // floor encloses it.
     cv::Mat d = depth.clone();
     // (The obstacle stands where the pixels' rays cross the rim depth.)
     AddMetricBox(d, -0.035, 0.0, 0.004, 0.004, 0.5f, 0.0f);
@@ -650,8 +703,22 @@ TEST(CheckFootprint, FingersAndPalmSeeTheirOwnObstacles) {
     Workspace ws;  // the hole's last column is the workspace's first
     ws.roi = cv::Rect(static_cast<int>(std::floor(U(-0.035 + 0.002, 0.5))), 0,
                       kW - static_cast<int>(std::floor(U(-0.035 + 0.002, 0.5))), kH);
+    // A 4 mm hole (3 px) is a dropout beside the floor's readings with the default reach, an
+    // obstacle at the rim without it.
+    EXPECT_TRUE(CheckFootprint(Map(d, rim, ws), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
+    FootprintOptions no_reach = rim;
+    no_reach.hole_reach_px = 0;
     EXPECT_FALSE(
-        CheckFootprint(Map(d, rim, ws), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
+        CheckFootprint(Map(d, no_reach, ws), no_reach, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
+    // A 16 mm hole across the workspace's edge: its middle lies farther than 2 px from every
+    // reading and stays at the rim.
+    cv::Mat wide = depth.clone();
+    AddMetricBox(wide, -0.035, 0.0, 0.016, 0.016, 0.5f, 0.0f);
+    Workspace wide_ws;
+    wide_ws.roi = cv::Rect(static_cast<int>(std::floor(U(-0.035, 0.5))), 0,
+                           kW - static_cast<int>(std::floor(U(-0.035, 0.5))), kH);
+    EXPECT_FALSE(
+        CheckFootprint(Map(wide, rim, wide_ws), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
     EXPECT_TRUE(CheckFootprint(Map(depth, rim), rim, {0.0, 0.0}, axis, 0.06, 0.63).Clear());
   }
 }
@@ -965,6 +1032,11 @@ TEST(DbpPlus, BadOptionsAreRefusedByName) {
   o.footprint.finger_thickness_m = 0.2;
   std::string m = Thrown([&] { Plan(in, o); });
   EXPECT_NE(m.find("footprint.finger_thickness_m"), std::string::npos) << m;
+  o = PlusOptions();
+  o.footprint.hole_reach_px = 17;
+  m = Thrown([&] { Plan(in, o); });
+  EXPECT_NE(m.find("footprint.hole_reach_px"), std::string::npos) << m;
+  EXPECT_NE(m.find("17"), std::string::npos) << m;
   o = PlusOptions();
   o.plus.top_radius_m = -1.0;
   m = Thrown([&] { Plan(in, o); });

@@ -59,6 +59,14 @@ struct FootprintOptions {
   /// workspace) [m]: 0 = estimated from the frame (ObstacleMap), else in (0, 1e4]. Default 0: the
   /// planner does not know the container; dbp-sim sets its rim's depth.
   double rim_depth_m = 0.0;
+  /// A pixel without a reading inside the workspace, in a hole that reaches the image's border or
+  /// the outside of the workspace, with readings inside the workspace within this many pixels
+  /// (along both axes) is an obstacle at the deepest of them instead of at the rim (ObstacleMap):
+  /// a dropout along a depth step, not a view of the outside. In [0, 16] px, 0 = off. Default 2:
+  /// a D435-like sensor loses about half the pixels of every depth step (docs/sim.md), chains 1 to
+  /// 3 px wide that join the pile's holes to the bin's walls; 0 left DBP+ blocked under the palm
+  /// in most pile frames of such a sensor (docs/results.md).
+  int hole_reach_px = 2;
 
   /// Throws std::invalid_argument naming the field ("footprint.finger_thickness_m", ...) and its
   /// value: negative or zero sizes, a finger thicker than the stroke, a palm shorter than the open
