@@ -39,6 +39,7 @@ struct Case {
   double full_dr;       ///< the full sweep's DR
   double full_dr_sd;    ///< standard deviation of the full sweep's per-round DRs
   double full_attempts_per_round;  ///< the full sweep's attempts / rounds
+  std::string noise = "none";      ///< the sensor (SweepOptions::noise)
   double MinGsr() const {
     const double margin = 2.0 * std::sqrt(full_gsr_low * (1.0 - full_gsr_low) / 40.0);
     return std::max(0.01, std::floor(100.0 * (full_gsr_low - margin)) / 100.0);
@@ -52,10 +53,13 @@ struct Case {
   }
 };
 
-void PrintTo(const Case& c, std::ostream* os) { *os << c.scenario << "/" << c.method; }
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << c.scenario << "/" << c.method << (c.noise == "none" ? "" : ", noise " + c.noise);
+}
 
 std::string Name(const ::testing::TestParamInfo<Case>& info) {
   std::string s = info.param.scenario + "_" + info.param.method;
+  if (info.param.noise != "none") s += "_d435";
   std::string out;
   for (char c : s) {
     if (c == '-') {
@@ -69,9 +73,12 @@ std::string Name(const ::testing::TestParamInfo<Case>& info) {
   return out;
 }
 
-// The full sweep's numbers, from docs/results.md: seeds 1-40, failure memory on, noise-free (DBP:
-// the points2d variant, the default). The oracle's floor guards the world: a change of the world
-// that makes good grasps fail more often drops it below and fails here.
+constexpr const char* kD435 = "gaussian+dropout+quantise";
+
+// The full sweep's numbers, from docs/results.md: seeds 1-40, failure memory on, noise-free unless
+// a case names the sensor (DBP: the points2d variant, the default). The oracle's floor guards the
+// world: a change of the world that makes good grasps fail more often drops it below and fails
+// here.
 const std::vector<Case>& Cases() {
   static const std::vector<Case> cases = {
       // scenario, method, full sweep: GSR 95 % interval's lower end, DR, its per-round SD,
@@ -91,6 +98,11 @@ const std::vector<Case>& Cases() {
       {"cosmetics", "pca", 0.325, 0.051, 0.045, 8.2},      // 123 / 327 = 37.6 % (32.5-43.0 %)
       {"cosmetics", "random", 0.309, 0.048, 0.041, 7.8},   // 112 / 311 = 36.0 % (30.9-41.5 %)
       {"cosmetics", "oracle", 0.824, 0.369, 0.090, 26.1},  // 885 / 1045 = 84.7 % (82.4-86.7 %)
+      // DBP+ with the D435-like sensor ("With a noisy sensor"): guards its reading of pixels
+      // without a reading, on which its pile rounds used to end after 4-5 attempts.
+      {"table-20", "dbp+", 0.896, 0.889, 0.038, 19.4, kD435},   // 711 / 775 = 91.7 % (89.6-93.5 %)
+      {"bin-45", "dbp+", 0.691, 0.270, 0.156, 16.6, kD435},     // 483 / 665 = 72.6 % (69.1-75.9 %)
+      {"cosmetics", "dbp+", 0.625, 0.134, 0.076, 12.1, kD435},  // 322 / 482 = 66.8 % (62.5-70.9 %)
   };
   return cases;
 }
@@ -132,7 +144,7 @@ constexpr int64_t kMinAttempts = 40;
 constexpr uint64_t kMaxSeeds = 16;
 
 Rates Measure(const std::string& scenario, const std::string& method, bool image_centre,
-              uint64_t seeds) {
+              uint64_t seeds, const std::string& noise = "none") {
   std::vector<AttemptRecord> attempts;
   std::vector<RoundRecord> rounds;
   uint64_t next = kFirstSeed;
@@ -141,6 +153,7 @@ Rates Measure(const std::string& scenario, const std::string& method, bool image
     o.scenario = scenario;
     o.methods = {method};
     o.failure_memory = true;
+    o.noise = noise;
     o.seeds = {next, next + count - 1};
     next += count;
     SweepPlan plan = PrepareSweep(o);
@@ -170,11 +183,12 @@ class SuccessThreshold : public ::testing::TestWithParam<Case> {};
 TEST_P(SuccessThreshold, MeetsTheGsrAndDrOfTheFullSweep) {
   const Case& c = GetParam();
   ASSERT_GT(c.full_gsr_low, 0.0) << "no full-sweep numbers for " << c.scenario << "/" << c.method;
-  const Rates r = Measure(c.scenario, c.method, false, c.Seeds());
+  const Rates r = Measure(c.scenario, c.method, false, c.Seeds(), c.noise);
   ASSERT_GT(r.attempts, 0);
-  std::cout << c.scenario << "/" << c.method << ": GSR " << r.gsr << " (threshold " << c.MinGsr()
-            << "), DR " << r.dr << " (threshold " << c.MinDr() << ") over " << r.attempts
-            << " attempts, " << r.seeds << " seeds\n";
+  std::cout << c.scenario << "/" << c.method << (c.noise == "none" ? "" : " (" + c.noise + ")")
+            << ": GSR " << r.gsr << " (threshold " << c.MinGsr() << "), DR " << r.dr
+            << " (threshold " << c.MinDr() << ") over " << r.attempts << " attempts, " << r.seeds
+            << " seeds\n";
   EXPECT_GE(r.gsr, c.MinGsr()) << r.attempts << " attempts";
   EXPECT_GE(r.dr, c.MinDr()) << r.attempts << " attempts";
 }
