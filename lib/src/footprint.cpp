@@ -337,7 +337,7 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
     uint8_t* __restrict known = map.known.ptr<uint8_t>(v);
     RowImages(in, ok, inside, width, rim, out, lateral, known);
     if (!hole_fill.empty()) {
-      // The obstacle of a pixel without a reading stands where its ray crosses its depth.
+      // A pixel without a reading: its obstacle depth and the depth at which it stands laterally.
       for (int i = holes.row_first[v]; i < holes.row_first[v + 1]; ++i) {
         const float* f = hole_fill.data() + 2 * run_start[i];
         for (int u = holes.begin[i]; u < holes.end[i]; ++u, f += 2) {

@@ -81,7 +81,8 @@ struct ObstacleMap {
   static constexpr int kCell = 4;
   /// CV_32FC1, the depth image's size: the reading where it is valid and inside the workspace;
   /// outside the workspace min(reading, rim_depth_m) (a wall is as high as the rim); where there
-  /// is no reading (MakeObstacleMap), rim_depth_m or the deepest reading on the hole's border.
+  /// is no reading (MakeObstacleMap), rim_depth_m, the deepest reading on the hole's border, or
+  /// the deepest reading near the pixel (FootprintOptions::hole_reach_px).
   cv::Mat depth_m;
   /// CV_8UC1, the depth image's size: 1 where depth_m is a reading inside the workspace (a
   /// surface that may be grasped), 0 where it is an obstacle put there.
@@ -91,7 +92,8 @@ struct ObstacleMap {
   /// CV_32FC1, the depth image's size: the depth at which the pixel's obstacle lies laterally,
   /// its lateral position being ((u - cx) / fx, (v - cy) / fy) times it: the reading where there
   /// is one (a wall seen outside the workspace stands where the camera saw it, and rises to the
-  /// rim there), else the pixel's depth_m.
+  /// rim there), else the pixel's depth_m, or for a pixel of an open hole near readings the
+  /// deepest of them (outside the workspace it then rises to the rim where that reading stands).
   cv::Mat lateral_m;
   /// ceil(width / kCell) x ceil(height / kCell) cells: the minimum of depth_m over each cell
   /// (CV_32FC1), and the pixel that has it (CV_32SC2, (u, v)) with its lateral_m (CV_32FC1).
@@ -134,7 +136,10 @@ struct ObstacleMap {
 /// finger_thickness_m) joins the hole around it: flying or specular pixels of a real sensor, no
 /// surface to grasp or to rest a finger on. Then each hole (8-connected pixels without a reading)
 /// that touches the image's border or has a pixel outside the workspace is an obstacle at the rim
-/// depth; each other hole one at the deepest reading among its pixels' 4-neighbours.
+/// depth, but for its pixels with valid readings within options.hole_reach_px along both axes
+/// (inside the workspace: readings inside it), which stand where the deepest of those readings
+/// stands (at min(it, rim) outside the workspace); each other hole one at the deepest reading
+/// among its pixels' 4-neighbours.
 /// With options.rim_depth_m = 0 the rim depth is estimated, on every 4th pixel of every 4th row:
 /// from `background_m` (the empty container, optional, the depth's size) as the 5th percentile of
 /// its readings (the container's highest part); without it as the median of the valid readings
