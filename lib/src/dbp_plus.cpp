@@ -199,8 +199,6 @@ struct Blocking {
   double top_m = 0.0;
 };
 
-constexpr double kInfinity = std::numeric_limits<double>::infinity();
-
 // The deepest the tips may go for the palm (footprint `palm`) over an object whose top lies at
 // `top` [m]: the palm's underside (tips - finger length) stays palm_clearance above every
 // surface under it; the object's own top lies under the palm too (a coarse cell may miss it).
@@ -615,14 +613,11 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
       o.pre = pre_score(top, deepest_tip(top, palm_limit));
       if (beaten(o)) continue;
       // The fingers' minimum over the depths down to the palm's limit (plus the clearance), as
-      // MinDepthUnder reads that range: nothing there, and it is +inf.
+      // MinDepthUnder reads that range: nothing there, and it is +inf. (It only rises, so the
+      // fingers still clear.)
       const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
-      if (!(finger <= static_cast<float>(std::min(far, map.max_depth_m)))) finger = kInfinity;
+      if (!(finger <= static_cast<float>(std::min(far, map.max_depth_m)))) finger = kInf;
       const double finger_limit = finger - fo.finger_clearance_m;
-      if (finger_limit < floor_needed) {
-        ++blocked[kFinger];
-        continue;
-      }
       o.tip_m = deepest_tip(top, std::min(palm_limit, finger_limit));
       if (!input.avoid.empty() &&
           InAvoidPlace(input.avoid, Eigen::Vector3d(o.center_m.x, o.center_m.y, o.tip_m))) {

@@ -261,8 +261,8 @@ DBP_ALWAYS_INLINE void RowKnownCells(const float* __restrict out, const uint8_t*
 // column value, then the first row, then the first column among equals.
 // As one integer per column (the value's bits, which order positive floats and +inf as the
 // floats do, then the row, then the column), so that the smallest key is the first closest pixel
-// and no branch depends on the data: mispredicted branches were most of the cells' cost. The
-// values are obstacle depths, positive or +inf.
+// and no branch depends on the data (the old comparison's branches were the rows' hottest
+// instructions in the profile). The values are obstacle depths, positive or +inf.
 DBP_ALWAYS_INLINE int FirstClosestColumn(const float* c_min, const int* c_row, int u0, int u1) {
   uint64_t best = std::numeric_limits<uint64_t>::max();
   for (int u = u0; u < u1; ++u) {
