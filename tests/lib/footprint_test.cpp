@@ -703,15 +703,15 @@ TEST(CheckFootprint, FingersAndPalmSeeTheirOwnObstacles) {
     Workspace ws;  // the hole's last column is the workspace's first
     ws.roi = cv::Rect(static_cast<int>(std::floor(U(-0.035 + 0.002, 0.5))), 0,
                       kW - static_cast<int>(std::floor(U(-0.035 + 0.002, 0.5))), kH);
-    // A 4 mm hole (3 px) is a dropout beside the floor's readings with the default reach, an
-    // obstacle at the rim without it.
+    // A 4 mm hole (5 x 4 px, every pixel within 2 px of a reading) is a dropout beside the
+    // floor's readings with the default reach, an obstacle at the rim without it.
     EXPECT_TRUE(CheckFootprint(Map(d, rim, ws), rim, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
     FootprintOptions no_reach = rim;
     no_reach.hole_reach_px = 0;
     EXPECT_FALSE(
         CheckFootprint(Map(d, no_reach, ws), no_reach, {0.0, 0.0}, axis, 0.06, 0.63).fingers_clear);
-    // A 16 mm hole across the workspace's edge: its middle lies farther than 2 px from every
-    // reading and stays at the rim.
+    // A 16 mm hole (20 x 20 px) across the workspace's edge: its middle lies farther than 2 px
+    // from every reading and stays at the rim.
     cv::Mat wide = depth.clone();
     AddMetricBox(wide, -0.035, 0.0, 0.016, 0.016, 0.5f, 0.0f);
     Workspace wide_ws;

@@ -185,8 +185,8 @@ TEST_P(SuccessThreshold, MeetsTheGsrAndDrOfTheFullSweep) {
   ASSERT_GT(c.full_gsr_low, 0.0) << "no full-sweep numbers for " << c.scenario << "/" << c.method;
   const Rates r = Measure(c.scenario, c.method, false, c.Seeds(), c.noise);
   ASSERT_GT(r.attempts, 0);
-  std::cout << c.scenario << "/" << c.method << (c.noise == "none" ? "" : " (" + c.noise + ")")
-            << ": GSR " << r.gsr << " (threshold " << c.MinGsr() << "), DR " << r.dr
+  PrintTo(c, &std::cout);
+  std::cout << ": GSR " << r.gsr << " (threshold " << c.MinGsr() << "), DR " << r.dr
             << " (threshold " << c.MinDr() << ") over " << r.attempts << " attempts, " << r.seeds
             << " seeds\n";
   EXPECT_GE(r.gsr, c.MinGsr()) << r.attempts << " attempts";
