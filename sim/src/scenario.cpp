@@ -307,8 +307,18 @@ void ReadDrop(const Reader& r, const YAML::Node& n, DropOptions* d) {
 
 void ReadSettle(const Reader& r, const YAML::Node& n, SettleOptions* s) {
   r.Map(n, "settle",
-        {"max_linear_speed_mps", "max_angular_speed_radps", "quiet_steps", "timeout_s",
-         "escape_margin_m"});
+        {"criterion", "max_linear_speed_mps", "max_angular_speed_radps", "quiet_steps", "timeout_s",
+         "escape_margin_m", "linear_damping", "angular_damping"});
+  if (n["criterion"]) {
+    const std::string c = r.String(n["criterion"], "settle.criterion");
+    if (c == "motion") {
+      s->criterion = SettleOptions::Criterion::kMotion;
+    } else if (c == "speed") {
+      s->criterion = SettleOptions::Criterion::kSpeed;
+    } else {
+      r.Fail("settle.criterion", "= '" + c + "' is not one of: motion, speed");
+    }
+  }
   if (n["max_linear_speed_mps"]) {
     s->max_linear_speed_mps = r.Double(n["max_linear_speed_mps"], "settle.max_linear_speed_mps");
   }
@@ -320,6 +330,12 @@ void ReadSettle(const Reader& r, const YAML::Node& n, SettleOptions* s) {
   if (n["timeout_s"]) s->timeout_s = r.Double(n["timeout_s"], "settle.timeout_s");
   if (n["escape_margin_m"]) {
     s->escape_margin_m = r.Double(n["escape_margin_m"], "settle.escape_margin_m");
+  }
+  if (n["linear_damping"]) {
+    s->linear_damping = r.Double(n["linear_damping"], "settle.linear_damping");
+  }
+  if (n["angular_damping"]) {
+    s->angular_damping = r.Double(n["angular_damping"], "settle.angular_damping");
   }
   r.Validated([s] { s->Validate(); });
 }

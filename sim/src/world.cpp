@@ -312,6 +312,16 @@ const char* ToString(ContainerSpec::Kind kind) {
   return "unknown";
 }
 
+const char* ToString(SettleOptions::Criterion criterion) {
+  switch (criterion) {
+    case SettleOptions::Criterion::kMotion:
+      return "motion";
+    case SettleOptions::Criterion::kSpeed:
+      return "speed";
+  }
+  return "unknown";
+}
+
 const char* ToString(DropOptions::Mode mode) {
   switch (mode) {
     case DropOptions::Mode::kPile: return "pile";
@@ -777,12 +787,40 @@ SettleReport World::Settle(const SettleOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   Impl& m = *impl_;
   SettleReport r;
-  const int64_t max_steps =
-      static_cast<int64_t>(std::ceil(options.timeout_s / m.scene.physics.time_step_s));
+  const double dt = m.scene.physics.time_step_s;
+  const int64_t max_steps = static_cast<int64_t>(std::ceil(options.timeout_s / dt));
   m.SetDamping(options.linear_damping, options.angular_damping);
+  const bool motion = options.criterion == SettleOptions::Criterion::kMotion;
+  // kMotion: where each object's centre of mass and orientation were when the window began, and
+  // the bounds of the window (the limits times its length).
+  const double max_shift = options.max_linear_speed_mps * options.quiet_steps * dt;
+  const double max_turn = options.max_angular_speed_radps * options.quiet_steps * dt;
+  std::vector<btVector3> start_p(m.bodies.size());
+  std::vector<btQuaternion> start_q(m.bodies.size());
+  std::vector<int> outside;  // kMotion: the objects that started the current window
+  const auto start_window = [&] {
+    for (size_t i = 0; i < m.bodies.size(); ++i) {
+      if (!m.bodies[i]) continue;
+      start_p[i] = m.bodies[i]->getCenterOfMassPosition();
+      start_q[i] = m.bodies[i]->getOrientation();
+    }
+  };
+  const auto find_outside = [&] {
+    outside.clear();
+    for (size_t i = 0; i < m.bodies.size(); ++i) {
+      const btRigidBody* b = m.bodies[i].get();
+      if (!b) continue;
+      const double shift = (b->getCenterOfMassPosition() - start_p[i]).length();
+      const double cos_half = std::min(1.0, std::abs(double(b->getOrientation().dot(start_q[i]))));
+      if (!(shift <= max_shift) || !(2.0 * std::acos(cos_half) <= max_turn)) {
+        outside.push_back(static_cast<int>(i) + 1);
+      }
+    }
+  };
   int quiet = 0;
   double v = 0.0, w = 0.0;
   m.MaxSpeeds(&v, &w);
+  if (motion) start_window();
   if (PresentIds().empty()) {
     r.settled = true;
   }
@@ -791,12 +829,25 @@ SettleReport World::Settle(const SettleOptions& options) {
     ++r.steps;
     for (int id : m.RemoveEscaped(options.escape_margin_m)) r.removed_ids.push_back(id);
     m.MaxSpeeds(&v, &w);
-    quiet = (v < options.max_linear_speed_mps && w < options.max_angular_speed_radps) ? quiet + 1
-                                                                                       : 0;
+    if (motion) {
+      find_outside();
+      if (outside.empty()) {
+        ++quiet;
+      } else {
+        quiet = 0;
+        r.moving_ids = outside;
+        start_window();
+      }
+    } else {
+      quiet =
+          (v < options.max_linear_speed_mps && w < options.max_angular_speed_radps) ? quiet + 1 : 0;
+    }
     r.settled = quiet >= options.quiet_steps;
   }
   m.SetDamping(0.0, 0.0);
-  if (!r.settled) {
+  if (r.settled) {
+    r.moving_ids.clear();
+  } else if (!motion) {
     for (int id : PresentIds()) {
       const btRigidBody& b = *m.bodies[id - 1];
       if (!(b.getLinearVelocity().length() < options.max_linear_speed_mps &&
@@ -804,8 +855,13 @@ SettleReport World::Settle(const SettleOptions& options) {
         r.moving_ids.push_back(id);
       }
     }
+  } else {
+    // Only the objects still present.
+    r.moving_ids.erase(std::remove_if(r.moving_ids.begin(), r.moving_ids.end(),
+                                      [&](int id) { return !m.bodies[id - 1]; }),
+                       r.moving_ids.end());
   }
-  r.sim_time_s = r.steps * m.scene.physics.time_step_s;
+  r.sim_time_s = r.steps * dt;
   r.max_linear_speed_mps = v;
   r.max_angular_speed_radps = w;
   r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

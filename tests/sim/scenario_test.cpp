@@ -134,6 +134,13 @@ TEST(ScenarioTest, NonScalarKeyIsRefusedByName) {
 TEST(ScenarioTest, BadFilesNameTheKeyAndTheValue) {
   const std::string ok = "objects: [{type: apple}]\n";
   EXPECT_NO_THROW(ParseScenario(ok, "s.yaml", "."));
+  const Scenario speed =
+      ParseScenario(ok + "settle: {criterion: speed, linear_damping: 0.1, angular_damping: 0.2}\n",
+                    "s.yaml", ".");
+  EXPECT_EQ(speed.settle.criterion, SettleOptions::Criterion::kSpeed);
+  EXPECT_DOUBLE_EQ(speed.settle.linear_damping, 0.1);
+  EXPECT_DOUBLE_EQ(speed.settle.angular_damping, 0.2);
+  EXPECT_EQ(ParseScenario(ok, "s.yaml", ".").settle.criterion, SettleOptions::Criterion::kMotion);
   EXPECT_THROWS_NAMING(ParseScenario(ok + "colour: red\n", "s.yaml", "."),
                        "s.yaml: colour is not a known key");
   EXPECT_THROWS_NAMING(ParseScenario("objects: [{type: teapot}]\n", "s.yaml", "."),
@@ -168,6 +175,10 @@ TEST(ScenarioTest, BadFilesNameTheKeyAndTheValue) {
                        "settle.timeout_s = 'abc' is not a finite number");
   EXPECT_THROWS_NAMING(ParseScenario(ok + "drop: {mode: rain}\n", "s.yaml", "."),
                        "drop.mode = 'rain'");
+  EXPECT_THROWS_NAMING(ParseScenario(ok + "settle: {criterion: still}\n", "s.yaml", "."),
+                       "settle.criterion = 'still' is not one of: motion, speed");
+  EXPECT_THROWS_NAMING(ParseScenario(ok + "settle: {linear_damping: 2}\n", "s.yaml", "."),
+                       "settle.linear_damping");
   EXPECT_THROWS_NAMING(ParseScenario(ok + "drop: {rest_height_tolerance: -1}\n", "s.yaml", "."),
                        "drop.rest_height_tolerance");
   EXPECT_THROWS_NAMING(ParseScenario("objects: [{type: apple]\n", "s.yaml", "."), "not valid YAML");
@@ -198,7 +209,9 @@ TEST(ScenarioTest, TheTableLayerLaysLongObjectsDown) {
           ++seen;
           if (up_z > 0.9) ++up;
         }
-        if (name == "sponge" && tolerance < 1.0) EXPECT_GT(up_z, 0.9) << "seed " << seed;
+        if (name == "sponge" && tolerance < 1.0) {
+          EXPECT_GT(up_z, 0.9) << "seed " << seed;
+        }
       }
     }
     EXPECT_GT(seen, 10);

@@ -103,6 +103,59 @@ TEST(WorldTest, ASettleThatTimesOutNamesTheObjectsStillMoving) {
   EXPECT_TRUE(done.moving_ids.empty());
 }
 
+// Sets object `body`'s velocity along x before every step: +speed and -speed on alternate steps
+// (a jitter in place, like a pile's resting contacts in Bullet) or +speed on every step (a creep).
+struct Pusher {
+  btRigidBody* body = nullptr;
+  double speed = 0.0;
+  bool alternate = false;
+  int ticks = 0;
+  static void PreTick(btDynamicsWorld* world, btScalar) {
+    auto* p = static_cast<Pusher*>(world->getWorldUserInfo());
+    const double v = (p->alternate && p->ticks % 2 == 1) ? -p->speed : p->speed;
+    ++p->ticks;
+    p->body->setLinearVelocity(btVector3(v, 0, p->body->getLinearVelocity().z()));
+    p->body->activate(true);
+  }
+};
+
+// The motion criterion (the default) settles a scene whose one object jitters in place at 5 cm/s,
+// which the speed criterion never does; a creep at the same speed settles under neither, and the
+// time-out names the creeping object.
+TEST(WorldTest, AJitterInPlaceIsStillAndACreepIsNot) {
+  for (const bool alternate : {true, false}) {
+    for (const auto criterion :
+         {SettleOptions::Criterion::kMotion, SettleOptions::Criterion::kSpeed}) {
+      World world(SmallBin({"rubiks_cube", "tennis_ball"}));
+      world.PlaceObject(1, At(-0.05, 0.0, 0.0285));  // resting on the floor
+      world.PlaceObject(2, At(0.08, 0.05, 0.03235));
+      ASSERT_TRUE(world.Settle().settled);
+      Pusher pusher{world.object_body(1), 0.05, alternate};
+      world.dynamics_world().setInternalTickCallback(&Pusher::PreTick, &pusher, true);
+      SettleOptions options;
+      options.criterion = criterion;
+      options.timeout_s = 1.0;
+      const SettleReport r = world.Settle(options);
+      world.dynamics_world().setInternalTickCallback(nullptr, nullptr, true);
+      const std::string what =
+          std::string(alternate ? "jitter" : "creep") + ", criterion " + ToString(criterion);
+      // The pushed cube is moving faster than the limit after every step.
+      EXPECT_GT(r.max_linear_speed_mps, options.max_linear_speed_mps) << what;
+      if (alternate && criterion == SettleOptions::Criterion::kMotion) {
+        EXPECT_TRUE(r.settled) << what;
+        EXPECT_EQ(r.steps, options.quiet_steps) << what;
+        EXPECT_TRUE(r.moving_ids.empty()) << what;
+      } else {
+        EXPECT_FALSE(r.settled) << what;
+        EXPECT_EQ(r.moving_ids, std::vector<int>{1}) << what;
+      }
+    }
+  }
+  EXPECT_STREQ(ToString(SettleOptions::Criterion::kMotion), "motion");
+  EXPECT_STREQ(ToString(SettleOptions::Criterion::kSpeed), "speed");
+  EXPECT_EQ(SettleOptions().criterion, SettleOptions::Criterion::kMotion);
+}
+
 TEST(WorldTest, ContainerPartsEncloseTheInterior) {
   const ContainerSpec c;
   const auto parts = ContainerParts(c);

@@ -17,8 +17,9 @@
 //            max_range_m: 10, mask_shrink_m: 0.005}
 //   drop: {mode: pile, batch_size: 8, drop_gap_m: 0.02, steps_between_batches: 90,
 //          wall_clearance_m: 0.01, rest_height_tolerance: 0.1}   # the last for mode layer
-//   settle: {max_linear_speed_mps: 0.01, max_angular_speed_radps: 0.1, quiet_steps: 12,
-//            timeout_s: 10, escape_margin_m: 0}
+//   settle: {criterion: motion, max_linear_speed_mps: 0.01, max_angular_speed_radps: 0.3,
+//            quiet_steps: 12, timeout_s: 10, escape_margin_m: 0, linear_damping: 0.05,
+//            angular_damping: 0.5}                             # criterion: motion | speed
 //   physics: {solver_iterations: 50, margin_m: 0.001}
 //   gripper_urdf: robots/x.urdf   # relative to the file; empty = the default gripper
 //   planner: {...}                # planner options (dbp/config.h), kept as YAML text

@@ -82,16 +82,32 @@ struct PhysicsOptions {
 
 /// When a scene counts as settled, and what counts as having left the container.
 struct SettleOptions {
-  /// Every present object's linear speed must be below this [m/s], in (0, 1]. Default 0.01: between
-  /// the loose (0.02) and strict (0.005) criteria measured on a 40-object bin; a depth camera at
-  /// 0.85 m sees 1.4 mm pixels, so 1 cm/s is under a pixel in 0.15 s.
+  /// What "still" means (docs/sim.md, "Settling").
+  enum class Criterion {
+    /// Every present object stays within max_linear_speed_mps x the window of the position of its
+    /// centre of mass, and within max_angular_speed_radps x the window of its orientation, where
+    /// both were when the window began, for a window of quiet_steps steps: its mean speed over
+    /// the window is below the limits. Any object outside starts a new window for all. The
+    /// default: a pile at rest in Bullet keeps single objects jittering in place (bin-45 seed 3:
+    /// one or two objects at a time at 1-4 cm/s or 0.3-0.7 rad/s for a step, a different one
+    /// every few steps), which never moves them a pixel but kept the speed criterion running to
+    /// its 10 s time-out.
+    kMotion,
+    /// Every present object's instantaneous linear and angular speed below the limits at each of
+    /// quiet_steps consecutive steps (the criterion before kMotion).
+    kSpeed,
+  };
+  Criterion criterion = Criterion::kMotion;
+  /// The linear speed limit [m/s], in (0, 1]. Default 0.01: between the loose (0.02) and strict
+  /// (0.005) criteria measured on a 40-object bin; a depth camera at 0.85 m sees 1.4 mm pixels, so
+  /// 1 cm/s is under a pixel in 0.15 s. With kMotion and 12 steps: 0.5 mm in 50 ms.
   double max_linear_speed_mps = 0.01;
-  /// Every present object's angular speed must be below this [rad/s], in (0, 10]. Default 0.3 (the
-  /// loose criterion): balls spinning in place at 0.1-0.4 rad/s kept bin-45 from settling for
-  /// seconds with 0.1, while their surfaces moved under 1.5 cm/s.
+  /// The angular speed limit [rad/s], in (0, 10]. Default 0.3 (the loose criterion): balls
+  /// spinning in place at 0.1-0.4 rad/s kept bin-45 from settling for seconds with 0.1, while
+  /// their surfaces moved under 1.5 cm/s. With kMotion and 12 steps: 0.86 degrees in 50 ms.
   double max_angular_speed_radps = 0.3;
-  /// For this many consecutive steps, in [1, 10000]. Default 12 (50 ms): a body at the top of a
-  /// bounce is momentarily slow.
+  /// The window [steps], in [1, 10000]. Default 12 (50 ms): a body at the top of a bounce is
+  /// momentarily slow (and falls 3 mm in the 25 ms either side of it).
   int quiet_steps = 12;
   /// Give up after this much simulated time [s], in (0, 600]. Default 10 s.
   double timeout_s = 10.0;
@@ -141,6 +157,7 @@ struct DropOptions {
   void Validate() const;
 };
 const char* ToString(DropOptions::Mode mode);
+const char* ToString(SettleOptions::Criterion criterion);
 
 /// The immutable description of a scene: everything needed to build a World.
 struct Scene {
@@ -169,7 +186,8 @@ struct SettleReport {
   std::vector<int> removed_ids;   ///< objects removed because they left the container
   double max_linear_speed_mps = 0.0;    ///< the fastest present object at the end [m/s]
   double max_angular_speed_radps = 0.0; ///< the fastest-turning present object at the end [rad/s]
-  /// When timed out: the objects still at or above either speed limit, by id.
+  /// When timed out: the objects still moving, by id (kMotion: those outside their window's
+  /// bounds when the last window was started; kSpeed: those at or above either speed limit).
   std::vector<int> moving_ids;
 };
 
