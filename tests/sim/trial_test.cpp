@@ -405,13 +405,14 @@ TEST(TrialFreezeWhenClearTest, ANeighbourIsHeldOnceTheLiftIsClearAndGivenBack) {
   for (bool on : {true, false}) {
     GraspBench bench;
     const int id = bench.AddBox({0.04, 0.06, 0.1}, At(0, 0, 0.05), 0.2);
-    // 37.5 mm beyond the palm's end along x, inside the 5 cm around the path.
+    // 37.5 mm beyond the palm's end along x, inside the 5 cm around the path this test sets.
     const int near = bench.AddBox({0.05, 0.05, 0.05}, At(0.12, 0, 0.025), 0.3);
     bench.Settle();
     btRigidBody& body = bench.object_body(near);
     const Eigen::Isometry3d before = bench.ObjectPose(near);
     TrialOptions options;
     options.freeze_when_clear = on;
+    options.dynamic_margin_m = 0.05;  // the neighbour is 37.5 mm away: awake from the start
     const TrialResult r = RunTrial(bench.world(), Model(), Grasp(0, 0, 0.07, 0.0, 0.06), options);
     with[on ? 0 : 1] = r;
     EXPECT_EQ(r.outcome, TrialOutcome::kSuccess) << r.reason;
