@@ -88,10 +88,9 @@ struct SettleOptions {
     /// centre of mass, and within max_angular_speed_radps x the window of its orientation, where
     /// both were when the window began, for a window of quiet_steps steps: its mean speed over
     /// the window is below the limits. Any object outside starts a new window for all. The
-    /// default: a pile at rest in Bullet keeps single objects jittering in place (bin-45 seed 3:
-    /// one or two objects at a time at 1-4 cm/s or 0.3-0.7 rad/s for a step, a different one
-    /// every few steps), which never moves them a pixel but kept the speed criterion running to
-    /// its 10 s time-out.
+    /// default: a pile at rest in Bullet keeps single objects jittering (bin-45 seed 3: one to
+    /// six objects at a time at 1-4 cm/s or 0.3-1.6 rad/s, a different one each time), which kept
+    /// the speed criterion running to its 10 s time-out.
     kMotion,
     /// Every present object's instantaneous linear and angular speed below the limits at each of
     /// quiet_steps consecutive steps (the criterion before kMotion).
