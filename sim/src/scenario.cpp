@@ -4,11 +4,13 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <map>
 #include <random>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include <yaml-cpp/yaml.h>
 
@@ -80,6 +82,18 @@ class Reader {
     if (!n.IsScalar()) Fail(path, "= " + Show(n) + " is not a string");
     return n.Scalar();
   }
+  // One of the named values; anything else is refused with the names in their order.
+  template <typename E>
+  E Choice(const YAML::Node& n, const std::string& path,
+           std::initializer_list<std::pair<const char*, E>> choices) const {
+    const std::string text = String(n, path);
+    std::string names;
+    for (const auto& [name, value] : choices) {
+      if (text == name) return value;
+      names += (names.empty() ? "" : ", ") + std::string(name);
+    }
+    Fail(path, "= '" + text + "' is not one of: " + names);
+  }
   Eigen::VectorXd Vector(const YAML::Node& n, const std::string& path, int size) const {
     if (!n.IsSequence() || static_cast<int>(n.size()) != size) {
       Fail(path, "= " + Show(n) + " must be a list of " + std::to_string(size) + " numbers");
@@ -113,15 +127,10 @@ void ReadContainer(const Reader& r, const YAML::Node& n, ContainerSpec* c) {
         {"kind", "inner_size_m", "wall_thickness_m", "floor_thickness_m", "ground_size_m",
          "friction"});
   if (n["kind"]) {
-    const std::string k = r.String(n["kind"], "container.kind");
-    if (k == "box") {
-      c->kind = ContainerSpec::Kind::kBox;
-    } else if (k == "table") {
-      c->kind = ContainerSpec::Kind::kTable;
-      c->inner_size_m.z() = 0.0;
-    } else {
-      r.Fail("container.kind", "= '" + k + "' is not one of: box, table");
-    }
+    c->kind = r.Choice(n["kind"], "container.kind",
+                       {std::pair{"box", ContainerSpec::Kind::kBox},
+                        std::pair{"table", ContainerSpec::Kind::kTable}});
+    if (c->kind == ContainerSpec::Kind::kTable) c->inner_size_m.z() = 0.0;
   }
   if (n["inner_size_m"]) {
     if (c->kind == ContainerSpec::Kind::kTable && n["inner_size_m"].IsSequence() &&
@@ -149,14 +158,9 @@ CosmeticOptions ReadCosmetic(const Reader& r, const YAML::Node& n, const std::st
         {"shape", "diameter_m", "height_m", "cap_diameter_fraction", "cap_height_fraction",
          "mass_kg", "friction"});
   if (n["shape"]) {
-    const std::string s = r.String(n["shape"], path + ".shape");
-    if (s == "cylinder") {
-      o.shape = CosmeticShape::kCylinder;
-    } else if (s == "bottle") {
-      o.shape = CosmeticShape::kBottle;
-    } else {
-      r.Fail(path + ".shape", "= '" + s + "' is not one of: cylinder, bottle");
-    }
+    o.shape = r.Choice(n["shape"], path + ".shape",
+                       {std::pair{"cylinder", CosmeticShape::kCylinder},
+                        std::pair{"bottle", CosmeticShape::kBottle}});
   }
   if (n["diameter_m"]) o.diameter_m = r.Double(n["diameter_m"], path + ".diameter_m");
   if (n["height_m"]) o.height_m = r.Double(n["height_m"], path + ".height_m");
@@ -281,14 +285,9 @@ void ReadDrop(const Reader& r, const YAML::Node& n, DropOptions* d) {
         {"mode", "batch_size", "drop_gap_m", "steps_between_batches", "wall_clearance_m",
          "rest_height_tolerance"});
   if (n["mode"]) {
-    const std::string m = r.String(n["mode"], "drop.mode");
-    if (m == "pile") {
-      d->mode = DropOptions::Mode::kPile;
-    } else if (m == "layer") {
-      d->mode = DropOptions::Mode::kLayer;
-    } else {
-      r.Fail("drop.mode", "= '" + m + "' is not one of: pile, layer");
-    }
+    d->mode = r.Choice(n["mode"], "drop.mode",
+                       {std::pair{"pile", DropOptions::Mode::kPile},
+                        std::pair{"layer", DropOptions::Mode::kLayer}});
   }
   if (n["batch_size"]) d->batch_size = r.Int(n["batch_size"], "drop.batch_size");
   if (n["drop_gap_m"]) d->drop_gap_m = r.Double(n["drop_gap_m"], "drop.drop_gap_m");
@@ -310,14 +309,9 @@ void ReadSettle(const Reader& r, const YAML::Node& n, SettleOptions* s) {
         {"criterion", "max_linear_speed_mps", "max_angular_speed_radps", "quiet_steps", "timeout_s",
          "escape_margin_m", "linear_damping", "angular_damping"});
   if (n["criterion"]) {
-    const std::string c = r.String(n["criterion"], "settle.criterion");
-    if (c == "motion") {
-      s->criterion = SettleOptions::Criterion::kMotion;
-    } else if (c == "speed") {
-      s->criterion = SettleOptions::Criterion::kSpeed;
-    } else {
-      r.Fail("settle.criterion", "= '" + c + "' is not one of: motion, speed");
-    }
+    s->criterion = r.Choice(n["criterion"], "settle.criterion",
+                            {std::pair{"motion", SettleOptions::Criterion::kMotion},
+                             std::pair{"speed", SettleOptions::Criterion::kSpeed}});
   }
   if (n["max_linear_speed_mps"]) {
     s->max_linear_speed_mps = r.Double(n["max_linear_speed_mps"], "settle.max_linear_speed_mps");
