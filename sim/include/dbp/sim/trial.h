@@ -149,10 +149,10 @@ struct TrialOptions {
   std::optional<Eigen::AlignedBox2d> reach_xy_m;
   /// Objects whose bounds come within this of the gripper's path (its bounds where the descent
   /// ended, extended up by the lift) take part in the trial's physics [m], in [0, 1]. Default
-  /// 0.03 m: the objects the fingers and the palm can touch and their neighbours; at 0.05 m a
-  /// cosmetics trial also woke the second ring of 40 mm bottles (38 of 60 awake instead of 18,
-  /// the trial 1.8 times slower), with the grasp outcomes within their intervals either way
-  /// (docs/results.md, "The trial's awake margin: what it changed").
+  /// 0.03 m (the fingers and the palm move inside the path, so everything they touch is
+  /// awake); at 0.05 m a cosmetics trial also woke the second ring of 40 mm bottles (38 of 60
+  /// awake instead of 18, the trial 1.8 times slower), with the grasp outcomes within their
+  /// intervals either way (docs/results.md, "The trial's awake margin: what it changed").
   double dynamic_margin_m = 0.03;
   /// Hold every other object fixed during the trial (made static, then given back unchanged with
   /// its velocity): in a settled pile they would barely move in the trial's 1-2 s, and leaving
