@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -65,6 +66,7 @@ struct BandExtent {
   bool hit = false;
   double lo = 0.0, hi = 0.0;              // along d
   double cos_lo = -1.0, cos_hi = -1.0;    // best cos(normal, -d) at lo and cos(normal, d) at hi
+  double span_lo = 0.0, span_hi = 0.0;    // height of the surface within kTol of lo and of hi
 };
 
 BandExtent ExtentInBand(const std::vector<Eigen::Vector3d>& v,
@@ -75,6 +77,7 @@ BandExtent ExtentInBand(const std::vector<Eigen::Vector3d>& v,
   struct Piece {
     double lo, hi;
     int tri;
+    Polygon poly;
   };
   std::vector<Piece> pieces;
   BandExtent out;
@@ -98,7 +101,7 @@ BandExtent ExtentInBand(const std::vector<Eigen::Vector3d>& v,
     if (poly.n) poly = ClipHalfSpace(poly, z, z_hi);
     if (poly.n) poly = ClipHalfSpace(poly, -z, -z_lo);
     if (poly.n == 0) continue;
-    Piece piece{1e30, -1e30, static_cast<int>(t)};
+    Piece piece{1e30, -1e30, static_cast<int>(t), poly};
     for (int k = 0; k < poly.n; ++k) {
       const double dk = d.dot(poly.p[k]);
       piece.lo = std::min(piece.lo, dk);
@@ -118,11 +121,26 @@ BandExtent ExtentInBand(const std::vector<Eigen::Vector3d>& v,
   // The pads touch the surface where it is extreme along d (within a millimetre); of the faces
   // there, the best aligned one carries the contact.
   constexpr double kTol = 0.001;
+  double s_lo[2] = {1e30, 1e30}, s_hi[2] = {-1e30, -1e30};
+  auto grow = [&](int k, const Polygon& part) {
+    for (int i = 0; i < part.n; ++i) {
+      s_lo[k] = std::min(s_lo[k], part.p[i].z());
+      s_hi[k] = std::max(s_hi[k], part.p[i].z());
+    }
+  };
   for (const Piece& p : pieces) {
     const Eigen::Vector3d& n = normals[p.tri];
-    if (p.hi >= out.hi - kTol) out.cos_hi = std::max(out.cos_hi, n.dot(d));
-    if (p.lo <= out.lo + kTol) out.cos_lo = std::max(out.cos_lo, -n.dot(d));
+    if (p.hi >= out.hi - kTol) {
+      out.cos_hi = std::max(out.cos_hi, n.dot(d));
+      grow(1, ClipHalfSpace(p.poly, -d, -(out.hi - kTol)));
+    }
+    if (p.lo <= out.lo + kTol) {
+      out.cos_lo = std::max(out.cos_lo, -n.dot(d));
+      grow(0, ClipHalfSpace(p.poly, d, out.lo + kTol));
+    }
   }
+  out.span_lo = std::max(0.0, s_hi[0] - s_lo[0]);
+  out.span_hi = std::max(0.0, s_hi[1] - s_lo[1]);
   return out;
 }
 
@@ -153,6 +171,91 @@ double SweepFraction(const btCollisionWorld& world, const btConvexShape& shape,
 
 }  // namespace
 
+// The scene as the camera sees it: the highest rendered surface point in each cell of a grid
+// over the world's xy plane (the noise-free frame's depth, back-projected along each pixel's
+// ray). Rendered points lie on the objects' tessellations, within a fraction of a millimetre of
+// their collision shapes, and the sweeps' boxes are grown by OracleOptions::clearance_m (2 mm):
+// a cell wholly inside a gripper box's footprint (the box as it is, not grown) whose top lies
+// above the box's underside holds geometry that the grown box's sweep down to there meets. A
+// candidate such a cell blocks is blocked without sweeping it; the others are swept as before,
+// so every plan is the same.
+struct OracleTopView {
+  static constexpr double kCell = 0.002;  // [m], about 1.4 camera pixels at the bin floor
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();
+  int nx = 0, ny = 0;
+  std::vector<float> top;  // -inf where no point fell
+
+  explicit OracleTopView(const Frame& f) {
+    std::vector<Eigen::Vector3d> points;
+    points.reserve(static_cast<std::size_t>(f.depth_m.rows) * f.depth_m.cols);
+    const Intrinsics& k = f.intrinsics;
+    Eigen::Vector2d lo(1e30, 1e30), hi(-1e30, -1e30);
+    for (int v = 0; v < f.depth_m.rows; ++v) {
+      const float* row = f.depth_m.ptr<float>(v);
+      for (int u = 0; u < f.depth_m.cols; ++u) {
+        const double z = row[u];
+        if (!(z > 0.0) || !std::isfinite(z)) continue;
+        const Eigen::Vector3d p_C((u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z);
+        points.push_back(f.X_WC * p_C);
+        lo = lo.cwiseMin(points.back().head<2>());
+        hi = hi.cwiseMax(points.back().head<2>());
+      }
+    }
+    if (points.empty()) return;
+    origin = lo;
+    nx = static_cast<int>((hi.x() - lo.x()) / kCell) + 1;
+    ny = static_cast<int>((hi.y() - lo.y()) / kCell) + 1;
+    top.assign(static_cast<std::size_t>(nx) * ny, -std::numeric_limits<float>::infinity());
+    for (const Eigen::Vector3d& p : points) {
+      const int i = std::min(nx - 1, static_cast<int>((p.x() - origin.x()) / kCell));
+      const int j = std::min(ny - 1, static_cast<int>((p.y() - origin.y()) / kCell));
+      float& t = top[static_cast<std::size_t>(j) * nx + i];
+      t = std::max(t, static_cast<float>(p.z()));
+    }
+  }
+
+  // Whether a cell wholly inside the footprint of a box with a vertical axis holds a point above
+  // its underside (false for a box without one).
+  bool Blocks(const PosedGripperBox& b) const {
+    if (top.empty()) return false;
+    const Eigen::Matrix3d& R = b.X_WB.linear();
+    int up = -1;
+    for (int a = 0; a < 3; ++a) {
+      if (std::abs(R(2, a)) > 1.0 - 1e-9) up = a;
+    }
+    if (up < 0) return false;
+    const int a1 = (up + 1) % 3, a2 = (up + 2) % 3;
+    const Eigen::Vector2d u1 = R.col(a1).head<2>(), u2 = R.col(a2).head<2>();
+    // The whole cell inside: its centre at least half a cell diagonal inside each side.
+    const double inset = 0.5 * std::sqrt(2.0) * kCell;
+    const double h1 = 0.5 * b.size_m[a1] - inset, h2 = 0.5 * b.size_m[a2] - inset;
+    if (h1 <= 0.0 || h2 <= 0.0) return false;
+    const Eigen::Vector2d c = b.X_WB.translation().head<2>();
+    const float bottom = static_cast<float>(b.X_WB.translation().z() - 0.5 * b.size_m[up]);
+    const double rx = std::abs(u1.x()) * h1 + std::abs(u2.x()) * h2;
+    const double ry = std::abs(u1.y()) * h1 + std::abs(u2.y()) * h2;
+    const int i0 = std::max(0, static_cast<int>(std::floor((c.x() - rx - origin.x()) / kCell)));
+    const int i1 =
+        std::min(nx - 1, static_cast<int>(std::floor((c.x() + rx - origin.x()) / kCell)));
+    const int j0 = std::max(0, static_cast<int>(std::floor((c.y() - ry - origin.y()) / kCell)));
+    const int j1 =
+        std::min(ny - 1, static_cast<int>(std::floor((c.y() + ry - origin.y()) / kCell)));
+    for (int j = j0; j <= j1; ++j) {
+      const float* row = top.data() + static_cast<std::size_t>(j) * nx;
+      const double cy = origin.y() + (j + 0.5) * kCell - c.y();
+      for (int i = i0; i <= i1; ++i) {
+        if (!(row[i] > bottom)) continue;
+        const double cx = origin.x() + (i + 0.5) * kCell - c.x();
+        if (std::abs(cx * u1.x() + cy * u1.y()) <= h1 &&
+            std::abs(cx * u2.x() + cy * u2.y()) <= h2) {
+          return true;
+        }
+      }
+    }
+    return false;
+  }
+};
+
 void OracleOptions::Validate() const {
   CheckRange("angle_step_deg", angle_step_deg, 1.0, 10.0);
   CheckRange("offset_step_m", offset_step_m, 0.001, 0.05);
@@ -169,6 +272,7 @@ void OracleOptions::Validate() const {
   }
   CheckRange("tip_clearance_m", tip_clearance_m, 0.0, 0.05);
   CheckRange("min_grip_depth_m", min_grip_depth_m, 0.001, 0.1);
+  CheckRange("min_contact_height_m", min_contact_height_m, 0.0, 0.03);
   if (min_visible_px < 1 || min_visible_px > 10000) {
     throw std::invalid_argument("oracle.min_visible_px must be in [1, 10000], got " +
                                 std::to_string(min_visible_px));
@@ -221,17 +325,37 @@ double Oracle::PadWidth() const {
   return pad_width;
 }
 
-double Oracle::NormalAngleAt(const Posed& o, const OracleCandidate& c, double tip_z) const {
+double Oracle::ConeOf(int id) const {
+  return std::atan(options_.pad_friction * scene_.objects.at(id - 1).friction);
+}
+
+OracleCandidate Oracle::AtReach(const World& world, const OracleCandidate& c, double tip_z) const {
+  return AtReach(Pose(world, c.object_id), c, tip_z);
+}
+
+OracleCandidate Oracle::AtReach(const Posed& o, const OracleCandidate& c, double tip_z) const {
   const Eigen::Vector3d d(std::cos(c.yaw_rad), std::sin(c.yaw_rad), 0.0);
   const Eigen::Vector3d e(-std::sin(c.yaw_rad), std::cos(c.yaw_rad), 0.0);
+  OracleCandidate at = c;
+  at.normal_angle_rad = M_PI;
+  at.contact_height_m = 0.0;
+  at.antipodal = false;
   const double z_lo = std::max(o.bottom, tip_z);
   const double z_hi = std::min(o.top, tip_z + gripper_.FingerLengthBelowPalm());
-  if (!(z_lo < z_hi)) return M_PI;
+  if (!(z_lo < z_hi)) return at;
   const double half_band = 0.5 * PadWidth() + options_.clearance_m;
   const BandExtent ext = ExtentInBand(o.vertices, *o.triangles, o.normals, d, e,
                                       e.head<2>().dot(c.centre_xy), half_band, z_lo, z_hi);
-  if (!ext.hit) return M_PI;
-  return std::acos(std::clamp(std::min(ext.cos_lo, ext.cos_hi), -1.0, 1.0));
+  if (!ext.hit) return at;
+  at.normal_angle_rad = std::acos(std::clamp(std::min(ext.cos_lo, ext.cos_hi), -1.0, 1.0));
+  at.contact_height_m = std::min(ext.span_lo, ext.span_hi);
+  at.antipodal = c.antipodal && at.normal_angle_rad <= ConeOf(c.object_id) &&
+                 at.contact_height_m >= options_.min_contact_height_m;
+  at.extent_m = ext.hi - ext.lo;
+  at.width_m = std::min(gripper_.MaxOpening(), at.extent_m + 2.0 * options_.opening_margin_m);
+  const double mid = 0.5 * (ext.lo + ext.hi);
+  at.centre_xy = c.centre_xy + (mid - d.head<2>().dot(c.centre_xy)) * d.head<2>();
+  return at;
 }
 
 std::vector<OracleCandidate> Oracle::Candidates(const World& world, int id) const {
@@ -271,7 +395,8 @@ std::vector<OracleCandidate> Oracle::Candidates(const Posed& o, int id) const {
       c.centre_xy = line + (mid - d.head<2>().dot(line)) * d.head<2>();
       const double worst_cos = std::min(ext.cos_lo, ext.cos_hi);
       c.normal_angle_rad = std::acos(std::clamp(worst_cos, -1.0, 1.0));
-      c.antipodal = worst_cos >= cone_cos;
+      c.contact_height_m = std::min(ext.span_lo, ext.span_hi);
+      c.antipodal = worst_cos >= cone_cos && c.contact_height_m >= options_.min_contact_height_m;
       c.com_offset_m = (c.centre_xy - com).norm();
       out.push_back(c);
     }
@@ -291,9 +416,8 @@ std::vector<OracleCandidate> Oracle::Candidates(const Posed& o, int id) const {
   return out;
 }
 
-std::vector<Oracle::Visible> Oracle::VisibleObjects(World& world) const {
+std::vector<Oracle::Visible> Oracle::VisibleObjects(const World& world, const Frame& frame) const {
   // Visible objects (noise-free id image), highest first.
-  const Frame frame = world.Render();
   std::map<int, int> pixels;
   for (int r = 0; r < frame.ids.rows; ++r) {
     const uint16_t* row = frame.ids.ptr<uint16_t>(r);
@@ -319,8 +443,9 @@ std::vector<Oracle::Visible> Oracle::VisibleObjects(World& world) const {
   return visible;
 }
 
-Oracle::Descent Oracle::MakeDescent(const World& world) const {
+Oracle::Descent Oracle::MakeDescent(const World& world, const Frame& frame) const {
   Descent d;
+  if (options_.top_view) d.view = std::make_shared<const OracleTopView>(frame);
   d.start_z = SceneTop(world.dynamics_world()) + options_.start_clearance_m +
               gripper_.FingerTipOffsetFromTcp();
   d.z_min = options_.tip_clearance_m + options_.clearance_m;
@@ -341,6 +466,14 @@ double Oracle::ReachOf(const World& world, const Descent& d, const OracleCandida
   const Eigen::Vector3d top_p(c.centre_xy.x(), c.centre_xy.y(), d.start_z);
   const std::vector<PosedGripperBox> from =
       GripperBoxesAt(gripper_, TopDownPose(top_p, c.yaw_rad), c.width_m);
+  // Where the top view shows the way down to the limit blocked, the sweep would find it so.
+  if (d.view) {
+    const Eigen::Vector3d at_limit(c.centre_xy.x(), c.centre_xy.y(), limit);
+    for (const PosedGripperBox& b :
+         GripperBoxesAt(gripper_, TopDownPose(at_limit, c.yaw_rad), c.width_m)) {
+      if (d.view->Blocks(b)) return std::numeric_limits<double>::infinity();
+    }
+  }
   // The palm's boxes come first (GripperBoxesAt): the part most often blocked, so most
   // candidates need one sweep.
   double reach = d.z_min;
@@ -353,7 +486,15 @@ double Oracle::ReachOf(const World& world, const Descent& d, const OracleCandida
   return reach;
 }
 
-Grasp Oracle::ToGrasp(const OracleCandidate& c, double reach_z) const {
+OracleCandidate Oracle::Judged(const OracleCandidate& placed, const OracleCandidate& at) {
+  OracleCandidate c = placed;
+  c.normal_angle_rad = at.normal_angle_rad;
+  c.contact_height_m = at.contact_height_m;
+  c.antipodal = at.antipodal;
+  return c;
+}
+
+Grasp Oracle::ToGrasp(const OracleCandidate& c, double reach_z, double score) const {
   const Intrinsics& k = scene_.camera.intrinsics;
   const Eigen::Isometry3d X_CW = scene_.camera.X_WC.inverse();
   Grasp g;
@@ -373,7 +514,7 @@ Grasp Oracle::ToGrasp(const OracleCandidate& c, double reach_z) const {
   g.width_m = c.width_m;
   g.width_px = k.fx * c.width_m / g.p_CG.z();
   g.reach_depth_m = g.p_CG.z();
-  g.score = c.cost;
+  g.score = score;
   return g;
 }
 
@@ -382,9 +523,10 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
   counts_ = OracleCounts();
   PlanResult result;
   const Eigen::Isometry3d X_CW = scene_.camera.X_WC.inverse();
-  const std::vector<Visible> visible = VisibleObjects(world);
+  const Frame frame = world.Render();
+  const std::vector<Visible> visible = VisibleObjects(world, frame);
   counts_.objects_visible = static_cast<int>(visible.size());
-  const Descent descent = MakeDescent(world);
+  const Descent descent = MakeDescent(world, frame);
 
   struct Found {
     OracleCandidate c;
@@ -397,8 +539,6 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
         std::min(options_.min_grip_depth_m, 0.6 * (obj.top - obj.bottom));
     const Posed posed = Pose(world, obj.id);
     const std::vector<OracleCandidate> candidates = Candidates(posed, obj.id);
-    const double cone =
-        std::atan(options_.pad_friction * scene_.objects[obj.id - 1].friction);
     counts_.candidates += static_cast<int>(candidates.size());
     for (const OracleCandidate& c : candidates) {
       if (c.extent_m + 2.0 * options_.min_opening_margin_m > gripper_.MaxOpening()) {
@@ -410,6 +550,7 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
       const double reach = ReachOf(world, descent, c, limit);
       if (reach > limit) {
         ++counts_.blocked;
+        if (std::isinf(reach)) ++counts_.blocked_in_view;
         continue;
       }
       const Eigen::Vector3d p_CG = X_CW * Eigen::Vector3d(c.centre_xy.x(), c.centre_xy.y(), reach);
@@ -419,18 +560,32 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
       }
       // The pads meet the object only between the reached finger tips and the object's top: a
       // round object gripped above its widest part meets them on a surface that faces up, and is
-      // squeezed down and out.
-      OracleCandidate at = c;
-      at.normal_angle_rad = NormalAngleAt(posed, c, reach);
-      at.antipodal = c.antipodal && at.normal_angle_rad <= cone;
+      // squeezed down and out; a pad that meets only a rim is levered off it.
+      const OracleCandidate at = AtReach(posed, c, reach);
       if (at.antipodal) {
-        chosen = Found{at, reach};
+        chosen = Found{Judged(c, at), reach};
+        // Centred between the surfaces the pads meet there, both pads touch together instead of
+        // one pushing the object until the other arrives. The centred descent is swept again and
+        // kept if it too reaches the grip depth and stays antipodal.
+        // (Within 0.1 mm of the candidate it is the candidate.)
+        const bool moved =
+            (at.centre_xy - c.centre_xy).norm() > 1e-4 || std::abs(at.width_m - c.width_m) > 1e-4;
+        const double centred_reach = moved ? ReachOf(world, descent, at, limit) : 1e30;
+        const Eigen::Vector3d p_CC =
+            X_CW * Eigen::Vector3d(at.centre_xy.x(), at.centre_xy.y(), centred_reach);
+        if (moved && centred_reach <= limit && !InAvoidPlace(input.avoid, p_CC)) {
+          const OracleCandidate again = AtReach(posed, at, centred_reach);
+          if (again.antipodal) {
+            chosen = Found{Judged(at, again), centred_reach};
+            ++counts_.centred;
+          }
+        }
         break;
       }
       if (c.antipodal) ++counts_.shallow;
       // Without an antipodal grasp anywhere, the one closest to it at its reach.
       if (!fallback || at.normal_angle_rad < fallback->c.normal_angle_rad) {
-        fallback = Found{at, reach};
+        fallback = Found{Judged(c, at), reach};
       }
       if (!c.antipodal) break;  // the object's first collision-free non-antipodal candidate
     }
@@ -447,7 +602,12 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
     result.message = os.str();
     return result;
   }
-  result.grasps.push_back(ToGrasp(chosen->c, chosen->reach_z));
+  // The score says how the pads meet the object: the normals' deviation in friction cones, below
+  // 1 for an antipodal grasp and 1 more for a best-effort one.
+  const OracleCandidate& c = chosen->c;
+  const double score = c.normal_angle_rad / ConeOf(c.object_id) + (c.antipodal ? 0.0 : 1.0);
+  result.grasps.push_back(ToGrasp(c, chosen->reach_z, score));
+  if (!c.antipodal) ++counts_.best_effort;
   result.status = PlanStatus::kOk;
   return result;
 }
@@ -458,12 +618,12 @@ std::vector<Grasp> Oracle::AntipodalGrasps(World& world, int max_per_object) {
                                 std::to_string(max_per_object));
   }
   std::vector<Grasp> out;
-  const Descent descent = MakeDescent(world);
-  for (const Visible& obj : VisibleObjects(world)) {
+  const Frame frame = world.Render();
+  const Descent descent = MakeDescent(world, frame);
+  for (const Visible& obj : VisibleObjects(world, frame)) {
     const double required = std::min(options_.min_grip_depth_m, 0.6 * (obj.top - obj.bottom));
     const double limit = obj.top - required;
     const Posed posed = Pose(world, obj.id);
-    const double cone = std::atan(options_.pad_friction * scene_.objects[obj.id - 1].friction);
     int taken = 0;
     // Candidates come antipodal first (Candidates' order): the first non-antipodal one ends them.
     for (const OracleCandidate& c : Candidates(posed, obj.id)) {
@@ -471,10 +631,9 @@ std::vector<Grasp> Oracle::AntipodalGrasps(World& world, int max_per_object) {
       if (c.extent_m + 2.0 * options_.min_opening_margin_m > gripper_.MaxOpening()) continue;
       const double reach = ReachOf(world, descent, c, limit);
       if (reach > limit) continue;
-      OracleCandidate at = c;
-      at.normal_angle_rad = NormalAngleAt(posed, c, reach);
-      if (at.normal_angle_rad > cone) continue;
-      out.push_back(ToGrasp(at, reach));
+      const OracleCandidate at = AtReach(posed, c, reach);
+      if (!at.antipodal) continue;
+      out.push_back(ToGrasp(Judged(c, at), reach, c.cost));
       ++taken;
     }
   }

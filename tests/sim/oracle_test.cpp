@@ -10,6 +10,7 @@
 
 #include "dbp/sim/catalogue.h"
 #include "dbp/sim/round.h"
+#include "dbp/sim/scenario.h"
 #include "dbp/sim/trial.h"
 
 namespace dbp::sim {
@@ -182,6 +183,129 @@ TEST(Oracle, TheLightestObjectsAreHeldWithThePadsOnTheirSurface) {
   }
 }
 
+// A stepped block: a 60 x 40 x 30 mm base with a 30 x 40 x 30 mm step on its +x half. Closing
+// along x, the whole finger length meets the base (60 mm across, centred on the base); with the
+// finger tips stopped at 40 mm the pads meet only the step (30 mm, centred 15 mm to +x), and with
+// them at 29 mm they meet the base's sides over 1 mm only: its top edge.
+TEST(Oracle, JudgesAndCentresACandidateOnWhatThePadsMeetAtTheReach) {
+  ObjectType block = Box("stepped", {0.06, 0.04, 0.03}, 0.2);
+  ShapePart step = block.parts[0];
+  step.size_m = Eigen::Vector3d(0.03, 0.04, 0.03);
+  step.X_OP.translation() = Eigen::Vector3d(0.015, 0.0, 0.03);
+  block.parts.push_back(step);
+  auto world = Table({{block, {0.0, 0.0}}});
+  const Eigen::Vector2d base_xy = world->ObjectPose(1).translation().head<2>();
+  Oracle oracle(world->scene(), Model());
+  OracleCandidate along_x;
+  bool found = false;
+  for (const OracleCandidate& c : oracle.Candidates(*world, 1)) {
+    if (LineAngle(c.yaw_rad, 0.0) < 1e-9 && std::abs(c.centre_xy.y() - base_xy.y()) < 1e-3) {
+      along_x = c;
+      found = true;
+      break;
+    }
+  }
+  ASSERT_TRUE(found);
+  ASSERT_GT(Model().FingerLengthBelowPalm(), 0.031);  // the full band reaches the base
+  EXPECT_NEAR(along_x.extent_m, 0.06, 1e-3);
+  EXPECT_NEAR(along_x.centre_xy.x(), base_xy.x(), 1e-3);
+  EXPECT_TRUE(along_x.antipodal);
+
+  const OracleCandidate step_only = oracle.AtReach(*world, along_x, 0.04);
+  EXPECT_NEAR(step_only.extent_m, 0.03, 1e-3);
+  EXPECT_NEAR(step_only.centre_xy.x() - base_xy.x(), 0.015, 1e-3);
+  EXPECT_NEAR(step_only.centre_xy.y(), along_x.centre_xy.y(), 1e-9);  // on the same line
+  EXPECT_NEAR(step_only.width_m, 0.03 + 2 * OracleOptions().opening_margin_m, 1e-3);
+  EXPECT_NEAR(step_only.contact_height_m, 0.02, 1e-3);
+  EXPECT_TRUE(step_only.antipodal);
+
+  const OracleCandidate rim = oracle.AtReach(*world, along_x, 0.029);
+  EXPECT_NEAR(rim.extent_m, 0.06, 1e-3);
+  EXPECT_NEAR(rim.contact_height_m, 0.001, 2e-4);
+  EXPECT_FALSE(rim.antipodal);
+  OracleOptions lax;
+  lax.min_contact_height_m = 0.0005;
+  EXPECT_TRUE(Oracle(world->scene(), Model(), lax).AtReach(*world, along_x, 0.029).antipodal);
+
+  const OracleCandidate deep = oracle.AtReach(*world, along_x, 0.005);
+  EXPECT_NEAR(deep.centre_xy.x(), base_xy.x(), 1e-3);
+  EXPECT_NEAR(deep.contact_height_m, 0.025, 1e-3);
+  EXPECT_TRUE(deep.antipodal);
+}
+
+// A flat pyramid (60 x 60 mm base, 20 mm high): its faces slope 34 degrees, so no closing line
+// meets them within the friction cone. The oracle still grasps it, says so in the counts, and
+// scores the grasp above 1; a brick's square sides score near 0.
+TEST(Oracle, ScoresABestEffortGraspAboveOne) {
+  ObjectType pyramid;
+  pyramid.name = "pyramid";
+  ShapePart hull;
+  hull.kind = PartKind::kConvexHull;
+  hull.points_m = {{-0.03, -0.03, -0.005},
+                   {0.03, -0.03, -0.005},
+                   {0.03, 0.03, -0.005},
+                   {-0.03, 0.03, -0.005},
+                   {0.0, 0.0, 0.015}};
+  pyramid.parts.push_back(hull);
+  pyramid.mass_kg = 0.05;
+  Scene s;
+  s.name = "oracle-pyramid";
+  s.container.kind = ContainerSpec::Kind::kTable;
+  s.container.inner_size_m = Eigen::Vector3d(0.48, 0.39, 0.0);
+  s.objects.push_back(pyramid);
+  World world(s);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation().z() = 0.0051;
+  world.PlaceObject(1, X);
+  world.Settle();
+  Oracle oracle(world.scene(), Model());
+  const PlanResult plan = oracle.Plan(world, Input(world));
+  ASSERT_EQ(plan.status, PlanStatus::kOk) << plan.message;
+  EXPECT_EQ(oracle.counts().best_effort, 1);
+  EXPECT_GT(plan.grasps[0].score, 1.0);
+
+  auto table = Table({{Box("brick", {0.06, 0.03, 0.04}, 0.1), {0.0, 0.0}}});
+  Oracle brick_oracle(table->scene(), Model());
+  const PlanResult brick = brick_oracle.Plan(*table, Input(*table));
+  ASSERT_EQ(brick.status, PlanStatus::kOk) << brick.message;
+  EXPECT_EQ(brick_oracle.counts().best_effort, 0);
+  EXPECT_LT(brick.grasps[0].score, 0.1);
+}
+
+// The top view only skips sweeps that would have found the descent blocked: on the piles, with
+// and without it, every plan is the same grasp after the same counts, while it skips sweeps.
+TEST(Oracle, TheTopViewChangesNoPlan) {
+  for (const char* name : {"bin-45", "cosmetics"}) {
+    SCOPED_TRACE(name);
+    const Scene scene = BuildScene(LoadScenario(name), 2);
+    World world(scene);
+    world.Populate(2);
+    OracleOptions sweep_all;
+    sweep_all.top_view = false;
+    Oracle fast(scene, SceneGripper(scene));
+    Oracle slow(scene, SceneGripper(scene), sweep_all);
+    PlanInput in = Input(world);
+    int in_view = 0;
+    for (int k = 0; k < 3; ++k) {
+      const PlanResult a = fast.Plan(world, in);
+      const PlanResult b = slow.Plan(world, in);
+      ASSERT_EQ(a.status, PlanStatus::kOk) << a.message;
+      ASSERT_EQ(b.status, PlanStatus::kOk) << b.message;
+      EXPECT_EQ(a.grasps[0].cluster_id, b.grasps[0].cluster_id);
+      EXPECT_EQ(a.grasps[0].p_CG, b.grasps[0].p_CG);
+      EXPECT_EQ(a.grasps[0].angle_deg, b.grasps[0].angle_deg);
+      EXPECT_EQ(a.grasps[0].width_m, b.grasps[0].width_m);
+      EXPECT_EQ(fast.counts().blocked, slow.counts().blocked);
+      EXPECT_EQ(fast.counts().swept, slow.counts().swept);
+      EXPECT_EQ(slow.counts().blocked_in_view, 0);
+      in_view += fast.counts().blocked_in_view;
+      // The next plan avoids this grasp, so the three plans look at different candidates.
+      in.avoid.push_back({a.grasps[0].p_CG, 0.03});
+    }
+    EXPECT_GT(in_view, 0);
+  }
+}
+
 TEST(Oracle, HonoursThePlacesToAvoid) {
   auto world = Table({{Box("brick", {0.06, 0.03, 0.04}, 0.1), {-0.1, 0.0}},
                       {Box("brick", {0.06, 0.03, 0.06}, 0.1), {0.1, 0.05}}});
@@ -234,6 +358,10 @@ TEST(Oracle, BadOptionsAreRefusedByName) {
                 .find("oracle.min_opening_margin_m"),
             std::string::npos);
   EXPECT_NE(message([](OracleOptions& o) { o.clearance_m = 0.004; }).find("oracle.clearance_m"),
+            std::string::npos);
+  EXPECT_NE(message([](OracleOptions& o) {
+              o.min_contact_height_m = -0.001;
+            }).find("oracle.min_contact_height_m"),
             std::string::npos);
   EXPECT_NE(message([](OracleOptions& o) { o.min_visible_px = 0; }).find("oracle.min_visible_px"),
             std::string::npos);

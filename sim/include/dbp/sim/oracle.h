@@ -10,21 +10,28 @@
 // band (its exact cross-section, from the convex parts' surfaces) plus a margin; the whole gripper
 // (palm and both fingers at that opening, grown by a clearance) is swept down the vertical
 // descent against every other object, the target and the container with Bullet's
-// convexSweepTest, and the reach is as deep as the sweep lets every part go. Grasps whose two pad
-// contacts are antipodal (both surface normals within the friction cone of the closing line) come
-// first, then the lowest cost: normals best opposed, centre closest to the centre of mass, and the
+// convexSweepTest, and the reach is as deep as the sweep lets every part go (a candidate whose
+// way down the rendered top view already shows blocked is not swept: OracleOptions::top_view).
+// Grasps whose two pad contacts are antipodal (both surface normals within the friction cone of
+// the closing line, each pad meeting its surface over at least min_contact_height_m) come first,
+// then the lowest cost: normals best opposed, centre closest to the centre of mass, and the
 // narrowest cross-section (OracleCandidate::cost). A collision-free candidate stays antipodal only
-// if the pads, between the finger tips the sweep reached and the object's top, still meet surfaces
-// within the cone (a round object gripped above its widest part is squeezed out). The object's
-// first candidate in that order that is antipodal at its reach is its grasp; the first object
-// with one is grasped (failing that, of the collision-free grasps tried, the one whose pads meet
-// the best opposed normals at its reach).
+// if the pads, between the finger tips the sweep reached and the object's top, still meet
+// surfaces that way (AtReach: a round object gripped above its widest part is squeezed out, a pad
+// on a rim is levered off). The object's first candidate in that order that is antipodal at its
+// reach is its grasp, moved midway between the two surfaces the pads meet there (if that descent
+// too is free and antipodal), so that both pads touch together; the first object with one is
+// grasped. Failing that, of the collision-free grasps tried, the one whose pads meet the best
+// opposed normals at its reach is a best-effort grasp (OracleCounts::best_effort). The grasp's
+// score is the pads' normal deviation in friction cones, plus 1 for a best-effort grasp: below 1
+// means antipodal.
 //
 // Frames and units as in world.h and trial.h (W: z up, floor at z = 0; TCP frame T: x_T closing,
 // z_T approach). The result is a dbp::PlanResult in the camera frame, like every planner's, so it
 // runs through the same round, records, summary and pictures.
 #pragma once
 
+#include <cmath>
 #include <functional>
 #include <map>
 #include <memory>
@@ -40,6 +47,8 @@
 class btBoxShape;
 
 namespace dbp::sim {
+
+struct OracleTopView;
 
 struct OracleOptions {
   /// Closing directions every this many degrees over [0, 180), in [1, 10]. Default 10 (the
@@ -66,6 +75,12 @@ struct OracleOptions {
   /// The pads must reach at least this far below the object's top [m] (or 60 % of the object's
   /// height, if less), in [0.001, 0.1]. Default 20 mm: a third of the 2F-85's 60 mm finger.
   double min_grip_depth_m = 0.02;
+  /// Each pad must meet its surface (within 1 mm of the object's extreme along the closing line)
+  /// over at least this height [m], in [0, 0.03]. Default 3 mm: a pad that meets only a rim, the
+  /// body's top edge of a standing bottle beside its 24 mm cap, is levered off it. Measured on
+  /// the oracle, seeds 1-10, centring on: at 1 mm no grasp changed; at 3 mm its antipodal
+  /// grasps held 96.9 % / 97.4 % in bin-45 / cosmetics against 91.9 / 92.5 % without the rule.
+  double min_contact_height_m = 0.003;
   /// Objects with fewer pixels in the noise-free id image are not candidates (their top is not
   /// visible), in [1, 10000]. Default 20 px (about 8 x 8 mm at the bin floor).
   int min_visible_px = 20;
@@ -82,6 +97,11 @@ struct OracleOptions {
   /// degrees up, inside the friction cone).
   double mesh_error_m = 0.00025;
 
+  /// Rejects candidates whose way down the rendered top view already shows blocked before
+  /// sweeping them (OracleTopView in oracle.cpp); false sweeps every candidate. The plans are the
+  /// same either way (`Oracle.TheTopViewChangesNoPlan`); in cosmetics it cut the plan time 4x.
+  bool top_view = true;
+
   /// Throws std::invalid_argument naming the field ("oracle.<field>") and the bad value.
   void Validate() const;
 };
@@ -94,7 +114,12 @@ struct OracleCandidate {
   double width_m = 0.0;        ///< opening before the descent [m]
   double extent_m = 0.0;       ///< the object's extent along the closing direction in the band
   double normal_angle_rad = 0.0;  ///< the larger of the two pad contacts' normal deviations
-  bool antipodal = false;      ///< both deviations within the friction cone
+  /// The smaller of the two pads' contact heights: how far up and down the surface within 1 mm
+  /// of the object's extreme along the closing line reaches inside the band [m]
+  double contact_height_m = 0.0;
+  /// both deviations within the friction cone and both contact heights at least
+  /// OracleOptions::min_contact_height_m
+  bool antipodal = false;
   double com_offset_m = 0.0;   ///< horizontal distance of the centre from the centre of mass
   /// The ranking cost among candidates of the same antipodality (lower is better):
   /// normal_angle / friction-cone angle + com_offset / pad width + extent / stroke.
@@ -107,11 +132,14 @@ struct OracleCounts {
   int candidates = 0;     ///< enumerated (every object, direction and line that met the object)
   int too_wide = 0;       ///< wider than the stroke allows
   int blocked = 0;        ///< the sweep stopped the fingers or the palm above the grip depth
+  int blocked_in_view = 0;  ///< of those, found blocked in the top view without a sweep
   int avoided = 0;        ///< in a place to avoid (PlanInput::avoid)
   /// collision-free, antipodal in the full pad band, but not between the finger tips the sweep
   /// reached and the object's top (the fingers stop above the widest part of a round object)
   int shallow = 0;
   int swept = 0;          ///< descents swept
+  int centred = 0;        ///< the chosen grasp was moved midway between the surfaces at its reach
+  int best_effort = 0;    ///< the chosen grasp is not antipodal (no visible object had one)
 };
 
 /// The oracle of one World: keeps the objects' tessellations. Not thread-safe (one per round).
@@ -129,6 +157,14 @@ class Oracle {
 
   /// Every candidate of object `id` in the order the oracle tries them (no sweep), for tests.
   std::vector<OracleCandidate> Candidates(const World& world, int id) const;
+
+  /// Candidate `c` as its pads meet object c.object_id on `world` with the finger tips at tip_z
+  /// [m] (the TCP height): the extent, the normals and the contact height between tip_z and the
+  /// object's top; the centre moved along the closing line to midway between the two surfaces
+  /// there and the opening their extent plus opening_margin_m (within the stroke); antipodal if
+  /// `c` is and both pads meet surfaces within the friction cone over at least
+  /// min_contact_height_m. Plan judges every collision-free candidate this way at its reach.
+  OracleCandidate AtReach(const World& world, const OracleCandidate& c, double tip_z) const;
 
   /// Every visible object's collision-free antipodal grasps on `world` as it is now (the sweep
   /// and the antipodal test at the reach, as Plan does), at most `max_per_object` per object in
@@ -148,14 +184,15 @@ class Oracle {
     double start_z = 0.0;
     double z_min = 0.0;
     std::vector<std::unique_ptr<btBoxShape>> shapes;
+    std::shared_ptr<const OracleTopView> view;  // blocked descents found without a sweep
   };
-  std::vector<Visible> VisibleObjects(World& world) const;
-  Descent MakeDescent(const World& world) const;
+  std::vector<Visible> VisibleObjects(const World& world, const Frame& frame) const;
+  Descent MakeDescent(const World& world, const Frame& frame) const;
   // The lowest TCP height the whole gripper reaches above candidate `c` (it stops sweeping once
   // above `limit`).
   double ReachOf(const World& world, const Descent& descent, const OracleCandidate& c,
                  double limit) const;
-  Grasp ToGrasp(const OracleCandidate& c, double reach_z) const;
+  Grasp ToGrasp(const OracleCandidate& c, double reach_z, double score) const;
   struct Mesh {
     std::vector<Eigen::Vector3d> vertices;  // object frame
     std::vector<Eigen::Vector3i> triangles;
@@ -170,9 +207,11 @@ class Oracle {
   };
   Posed Pose(const World& world, int id) const;
   std::vector<OracleCandidate> Candidates(const Posed& object, int id) const;
-  // The larger pad-contact normal deviation of `c` with the finger tips at tip_z [rad] (pi if
-  // the pads would meet nothing there).
-  double NormalAngleAt(const Posed& object, const OracleCandidate& c, double tip_z) const;
+  OracleCandidate AtReach(const Posed& object, const OracleCandidate& c, double tip_z) const;
+  // `placed` (its centre and opening) judged as `at` found its pads meet the object.
+  static OracleCandidate Judged(const OracleCandidate& placed, const OracleCandidate& at);
+  // The friction cone's half-angle of a pad on object `id` [rad].
+  double ConeOf(int id) const;
   double PadWidth() const;
   Scene scene_;
   GripperModel gripper_;
