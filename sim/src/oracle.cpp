@@ -185,32 +185,34 @@ struct OracleTopView {
   int nx = 0, ny = 0;
   std::vector<float> top;  // -inf where no point fell
 
-  explicit OracleTopView(const Frame& f) {
-    std::vector<Eigen::Vector3d> points;
-    points.reserve(static_cast<std::size_t>(f.depth_m.rows) * f.depth_m.cols);
+  // The grid covers the container and 10 cm around it; points outside it are left out (a
+  // candidate there is swept).
+  OracleTopView(const Frame& f, const ContainerSpec& container) {
+    const Eigen::Vector2d half = 0.5 * container.inner_size_m.head<2>() +
+                                 Eigen::Vector2d::Constant(container.wall_thickness_m + 0.1);
+    origin = -half;
+    nx = static_cast<int>(std::ceil(2.0 * half.x() / kCell));
+    ny = static_cast<int>(std::ceil(2.0 * half.y() / kCell));
+    top.assign(static_cast<std::size_t>(nx) * ny, -std::numeric_limits<float>::infinity());
+    // A pixel's point is o + z (r0 + u du + v dv): its ray, scaled to unit z-depth, is linear in
+    // the pixel's coordinates.
     const Intrinsics& k = f.intrinsics;
-    Eigen::Vector2d lo(1e30, 1e30), hi(-1e30, -1e30);
+    const Eigen::Matrix3d& R = f.X_WC.linear();
+    const Eigen::Vector3d o = f.X_WC.translation();
+    const Eigen::Vector3d du = R.col(0) / k.fx, dv = R.col(1) / k.fy;
+    const Eigen::Vector3d r0 = R.col(2) - k.cx * du - k.cy * dv;
     for (int v = 0; v < f.depth_m.rows; ++v) {
       const float* row = f.depth_m.ptr<float>(v);
+      const Eigen::Vector3d rv = r0 + v * dv;
       for (int u = 0; u < f.depth_m.cols; ++u) {
         const double z = row[u];
         if (!(z > 0.0) || !std::isfinite(z)) continue;
-        const Eigen::Vector3d p_C((u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z);
-        points.push_back(f.X_WC * p_C);
-        lo = lo.cwiseMin(points.back().head<2>());
-        hi = hi.cwiseMax(points.back().head<2>());
+        const Eigen::Vector3d p = o + z * (rv + u * du);
+        const double x = (p.x() - origin.x()) / kCell, y = (p.y() - origin.y()) / kCell;
+        if (!(x >= 0.0 && y >= 0.0 && x < nx && y < ny)) continue;
+        float& t = top[static_cast<std::size_t>(y) * nx + static_cast<std::size_t>(x)];
+        t = std::max(t, static_cast<float>(p.z()));
       }
-    }
-    if (points.empty()) return;
-    origin = lo;
-    nx = static_cast<int>((hi.x() - lo.x()) / kCell) + 1;
-    ny = static_cast<int>((hi.y() - lo.y()) / kCell) + 1;
-    top.assign(static_cast<std::size_t>(nx) * ny, -std::numeric_limits<float>::infinity());
-    for (const Eigen::Vector3d& p : points) {
-      const int i = std::min(nx - 1, static_cast<int>((p.x() - origin.x()) / kCell));
-      const int j = std::min(ny - 1, static_cast<int>((p.y() - origin.y()) / kCell));
-      float& t = top[static_cast<std::size_t>(j) * nx + i];
-      t = std::max(t, static_cast<float>(p.z()));
     }
   }
 
@@ -445,7 +447,7 @@ std::vector<Oracle::Visible> Oracle::VisibleObjects(const World& world, const Fr
 
 Oracle::Descent Oracle::MakeDescent(const World& world, const Frame& frame) const {
   Descent d;
-  if (options_.top_view) d.view = std::make_shared<const OracleTopView>(frame);
+  if (options_.top_view) d.view = std::make_shared<const OracleTopView>(frame, scene_.container);
   d.start_z = SceneTop(world.dynamics_world()) + options_.start_clearance_m +
               gripper_.FingerTipOffsetFromTcp();
   d.z_min = options_.tip_clearance_m + options_.clearance_m;
