@@ -572,15 +572,12 @@ PlanResult Oracle::Plan(World& world, const PlanInput& input) {
         // (Within 0.1 mm of the candidate it is the candidate.)
         const bool moved =
             (at.centre_xy - c.centre_xy).norm() > 1e-4 || std::abs(at.width_m - c.width_m) > 1e-4;
-        const double centred_reach = moved ? ReachOf(world, descent, at, limit) : 1e30;
-        const Eigen::Vector3d p_CC =
-            X_CW * Eigen::Vector3d(at.centre_xy.x(), at.centre_xy.y(), centred_reach);
-        if (moved && centred_reach <= limit && !InAvoidPlace(input.avoid, p_CC)) {
+        const double centred_reach = moved ? ReachOf(world, descent, at, limit) : limit + 1.0;
+        if (centred_reach <= limit &&
+            !InAvoidPlace(input.avoid, X_CW * Eigen::Vector3d(at.centre_xy.x(), at.centre_xy.y(),
+                                                              centred_reach))) {
           const OracleCandidate again = AtReach(posed, at, centred_reach);
-          if (again.antipodal) {
-            chosen = Found{Judged(at, again), centred_reach};
-            ++counts_.centred;
-          }
+          if (again.antipodal) chosen = Found{Judged(at, again), centred_reach};
         }
         break;
       }

@@ -78,8 +78,9 @@ struct OracleOptions {
   /// Each pad must meet its surface (within 1 mm of the object's extreme along the closing line)
   /// over at least this height [m], in [0, 0.03]. Default 3 mm: a pad that meets only a rim, the
   /// body's top edge of a standing bottle beside its 24 mm cap, is levered off it. Measured on
-  /// the oracle, seeds 1-10, centring on: at 1 mm no grasp changed; at 3 mm its antipodal
-  /// grasps held 96.9 % / 97.4 % in bin-45 / cosmetics against 91.9 / 92.5 % without the rule.
+  /// the oracle, seeds 1-10: at 1 mm (without the centring) no grasp changed; at 3 mm (with it)
+  /// its antipodal grasps held 96.9 % / 97.4 % in bin-45 / cosmetics against 91.9 / 92.5 %
+  /// without the rule.
   double min_contact_height_m = 0.003;
   /// Objects with fewer pixels in the noise-free id image are not candidates (their top is not
   /// visible), in [1, 10000]. Default 20 px (about 8 x 8 mm at the bin floor).
@@ -138,7 +139,6 @@ struct OracleCounts {
   /// reached and the object's top (the fingers stop above the widest part of a round object)
   int shallow = 0;
   int swept = 0;          ///< descents swept
-  int centred = 0;        ///< the chosen grasp was moved midway between the surfaces at its reach
   int best_effort = 0;    ///< the chosen grasp is not antipodal (no visible object had one)
 };
 
