@@ -100,7 +100,8 @@ struct OracleOptions {
 
   /// Rejects candidates whose way down the rendered top view already shows blocked before
   /// sweeping them (OracleTopView in oracle.cpp); false sweeps every candidate. The plans are the
-  /// same either way (`Oracle.TheTopViewChangesNoPlan`); in cosmetics it cut the plan time 4x.
+  /// same either way (`Oracle.TheTopViewChangesNoPlan`); over cosmetics seeds 1-4 it cut the
+  /// oracle's plan time from 13.6 to 3.3 s.
   bool top_view = true;
 
   /// Throws std::invalid_argument naming the field ("oracle.<field>") and the bad value.
