@@ -201,6 +201,7 @@ void PrintTable(std::ostream& out, const dbp::PlanResult& result, std::size_t to
   out << "dbp plan (" << dbp::ToString(method) << "): ";
   if (result.status == dbp::PlanStatus::kOk) {
     out << "top " << result.grasps.size() << " of " << total_grasps << " grasps\n";
+    if (!result.message.empty()) out << "note: " << result.message << "\n";  // e.g. best effort
     out << "rank       u       v  angle_deg  width_mm  reach_m          e      d_p      d_h"
            "      w_c      x_d\n";
     for (std::size_t i = 0; i < result.grasps.size(); ++i) {

@@ -190,9 +190,9 @@ class ConfigReader {
   }
   void ReadDbpPlus(const YAML::Node& node, const std::string& prefix, DbpPlusOptions& o) const {
     ForEach(node, prefix,
-            {"top_radius_m", "max_tops", "max_scene_tops", "offset_m", "edge_drop_m", "min_extent_m", "min_grip_m",
-             "max_clusters",
-             "max_evaluated", "grip_weight", "cost_weight_m", "cost_cap"},
+            {"top_radius_m", "max_tops", "max_scene_tops", "offset_m", "edge_drop_m",
+             "min_extent_m", "min_grip_m", "max_clusters", "max_evaluated", "grip_weight",
+             "cost_weight_m", "cost_cap", "max_edge_slant_deg", "best_effort"},
             [&](const std::string& name, const YAML::Node& v, const std::string& path) {
               if (name == "max_tops") {
                 o.max_tops = Integer(v, path);
@@ -202,6 +202,8 @@ class ConfigReader {
                 o.max_clusters = Integer(v, path);
               } else if (name == "max_evaluated") {
                 o.max_evaluated = Integer(v, path);
+              } else if (name == "best_effort") {
+                o.best_effort = Bool(v, path);
               } else {
                 const double x = Number(v, path);
                 if (name == "top_radius_m") o.top_radius_m = x;
@@ -212,6 +214,7 @@ class ConfigReader {
                 if (name == "grip_weight") o.grip_weight = x;
                 if (name == "cost_weight_m") o.cost_weight_m = x;
                 if (name == "cost_cap") o.cost_cap = x;
+                if (name == "max_edge_slant_deg") o.max_edge_slant_deg = x;
               }
             });
   }
@@ -395,7 +398,11 @@ std::string ToYaml(const PlannerOptions& o) {
      << "  max_evaluated: " << o.plus.max_evaluated << "  # costs computed per cluster, >= 1\n"
      << "  grip_weight: " << YamlNumber(o.plus.grip_weight) << "  # [0, 10]\n"
      << "  cost_weight_m: " << YamlNumber(o.plus.cost_weight_m) << "  # [0, 1]\n"
-     << "  cost_cap: " << YamlNumber(o.plus.cost_cap) << "  # (0, 1e6]\n";
+     << "  cost_cap: " << YamlNumber(o.plus.cost_cap) << "  # (0, 1e6]\n"
+     << "  max_edge_slant_deg: " << YamlNumber(o.plus.max_edge_slant_deg)
+     << "  # edges facing the pads, [0, 90], 90: off\n"
+     << "  best_effort: " << (o.plus.best_effort ? "true" : "false")
+     << "  # an oblique grasp when nothing else clears\n";
   return os.str();
 }
 

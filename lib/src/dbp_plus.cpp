@@ -30,7 +30,7 @@ double MsSince(Clock::time_point start) {
 }
 
 // Why a candidate was dropped (the no_grasp message counts them).
-enum Blocked { kNoObject, kTooWide, kFinger, kPalm, kAvoided, kOutside, kNumBlocked };
+enum Blocked { kNoObject, kTooWide, kFinger, kPalm, kAvoided, kOutside, kOblique, kNumBlocked };
 
 // The object along one closing line: its run of pixels from the centre out to where the surface
 // drops edge_drop below its top, on both sides.
@@ -38,6 +38,7 @@ struct Run {
   int blocked = -1;                 // -1: found; else kNoObject, kTooWide or kOutside
   double top_m = kInf;              // smallest obstacle depth along the run
   cv::Point2d lo_m, hi_m;           // lateral positions of the run's two end pixels
+  double drop_m = 0.0;              // the drop that ended it
 };
 
 // A closing line's pixels, read once for the walks with every drop (WalkLine): from the centre
@@ -157,6 +158,7 @@ Run WalkLine(const ObstacleMap& map, const Line& line, double drop_m) {
     return run;
   }
   run.top_m = top;
+  run.drop_m = drop_m;
   const auto lateral = [&](cv::Point p) {
     const double d = depth.at<float>(p.y, p.x);
     return cv::Point2d(map.xn[p.x] * d, map.yn[p.y] * d);
@@ -178,6 +180,8 @@ struct Option {
   double opening_m = 0.0;
   double top_m = 0.0;
   double tip_m = 0.0;
+  cv::Point2d c_px;     // center_m in the image, at the object's top
+  double drop_m = 0.0;  // the drop that ended its run
   double pre = 0.0;    // score without the cost term
   double score = 0.0;
   CostTerms terms;
@@ -322,6 +326,10 @@ void DbpPlusOptions::Validate() const {
   if (!(std::isfinite(cost_cap) && cost_cap > 0.0 && cost_cap <= 1e6)) {
     Bad("cost_cap", cost_cap, "in (0, 1e6]");
   }
+  if (!(std::isfinite(max_edge_slant_deg) && max_edge_slant_deg >= 0.0 &&
+        max_edge_slant_deg <= 90.0)) {
+    Bad("max_edge_slant_deg", max_edge_slant_deg, "in [0, 90] degrees (90: off)");
+  }
 }
 
 std::vector<cv::Point> FindTops(const PixelSet& pixels, const Region& region, double radius_px,
@@ -427,6 +435,74 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
   return tops;
 }
 
+double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir, double top_m,
+                    double drop_m, double pad_width_m, double px_per_m, double max_px) {
+  if (!(std::isfinite(centre_px.x) && std::isfinite(centre_px.y) && std::isfinite(dir.x) &&
+        std::isfinite(dir.y) && std::abs(std::hypot(dir.x, dir.y) - 1.0) < 1e-6 &&
+        std::isfinite(top_m) && std::isfinite(drop_m) && drop_m > 0.0 &&
+        std::isfinite(pad_width_m) && pad_width_m > 0.0 && std::isfinite(px_per_m) &&
+        px_per_m > 0.0 && std::isfinite(max_px) && max_px > 0.0)) {
+    std::ostringstream os;
+    os << "EdgeSlantDeg: needs a finite centre, a unit direction and finite top, drop > 0, pad "
+          "width > 0, px_per_m > 0 and max_px > 0; got centre ("
+       << centre_px.x << ", " << centre_px.y << "), direction (" << dir.x << ", " << dir.y
+       << "), top " << top_m << ", drop " << drop_m << ", pad width " << pad_width_m
+       << ", px_per_m " << px_per_m << ", max_px " << max_px;
+    throw std::invalid_argument(os.str());
+  }
+  const cv::Mat& depth = map.depth_m;
+  const cv::Point2d across(-dir.y, dir.x);
+  const auto on_object = [&](int u, int v) {
+    return u >= 0 && v >= 0 && u < depth.cols && v < depth.rows && map.known.ptr<uint8_t>(v)[u] &&
+           depth.ptr<float>(v)[u] <= top_m + drop_m;
+  };
+  // A point's position along the closing line, laterally at its own depth [m].
+  const auto along = [&](int u, int v) {
+    const double d = depth.ptr<float>(v)[u];
+    return map.xn[u] * d * dir.x + map.yn[v] * d * dir.y;
+  };
+  constexpr double kFractions[5] = {0.0, -0.4, -0.2, 0.2, 0.4};
+  constexpr double kStep = 0.5;
+  const int steps = static_cast<int>(std::ceil(max_px / kStep));
+  double worst = 0.0;
+  for (int side = 0; side < 2; ++side) {
+    const double sign = side == 0 ? -1.0 : 1.0;
+    // Least squares of the edge's position e against the offset a.
+    double n = 0, sa = 0, se = 0, saa = 0, sae = 0;
+    for (const double fraction : kFractions) {
+      const double a = fraction * pad_width_m;
+      const cv::Point2d p = centre_px + a * px_per_m * across;
+      int u = internal::RoundHalfAway(p.x), v = internal::RoundHalfAway(p.y);
+      if (!on_object(u, v)) continue;  // the pad reaches past the object's end here
+      bool edge = false;
+      for (int i = 1; i <= steps; ++i) {
+        const int next_u = internal::RoundHalfAway(p.x + i * kStep * sign * dir.x);
+        const int next_v = internal::RoundHalfAway(p.y + i * kStep * sign * dir.y);
+        if (next_u == u && next_v == v) continue;
+        if (!on_object(next_u, next_v)) {
+          edge = true;
+          break;
+        }
+        u = next_u;
+        v = next_v;
+      }
+      if (!edge) continue;  // no edge within the stroke
+      const double e = along(u, v);
+      n += 1;
+      sa += a;
+      se += e;
+      saa += a * a;
+      sae += a * e;
+    }
+    if (n < 3) continue;
+    const double var = saa - sa * sa / n;
+    if (var <= 0.0) continue;
+    const double slope = (sae - sa * se / n) / var;
+    worst = std::max(worst, std::atan(std::abs(slope)) * 180.0 / M_PI);
+  }
+  return worst;
+}
+
 namespace internal {
 
 void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOptions& options,
@@ -501,163 +577,195 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   std::vector<Option> chosen;
   // The candidates the fingers blocked, for the counts of a frame where none clears.
   thread_local std::vector<Blocking> finger_blocked;
-  finger_blocked.clear();
-  for (const int gi : order) {
-    if (clusters_with_grasp >= po.max_clusters) break;
-    ++clusters_examined;
-    const Group& group = groups[gi];
-    const double px_per_m = group.px_per_m;
-    const std::vector<cv::Point2d>& positions = group.positions;
-    const double offset_px = po.offset_m * px_per_m;
-    const int num_offsets = po.offset_m > 0.0 ? 3 : 1;
-    // First the object along every closing line (cheap), then the footprint checks (costly),
-    // best bound first: a candidate's score without the cost term is at least its bound (the
-    // score with the deepest tips the palm and the reach cap allow), so once max_evaluated clear
-    // candidates are better than a candidate's bound it cannot be among them, nor can any
-    // later one. The kept candidates are the same as when every one is checked; only the counts
-    // of what blocked the others are not taken, and they are reported only when no candidate of
-    // any group is clear.
-    std::vector<Option> walked;
-    thread_local Line line;
-    for (int pi = 0; pi < static_cast<int>(positions.size()); ++pi) {
-      for (int a = 0; a < n; ++a) {
-        const double angle = a * 180.0 / n;
-        const double rad = angle * M_PI / 180.0;
-        const cv::Point2d dir(a == 0 ? 1.0 : std::cos(rad), std::sin(rad));
-        const cv::Point2d across(-dir.y, dir.x);
-        for (int oi = 0; oi < num_offsets; ++oi) {
-          ++num_candidates;
-          const cv::Point2d c =
-              positions[pi] + (oi == 0 ? 0.0 : oi == 1 ? -offset_px : offset_px) * across;
-          // The object's edges where the surface lies twice edge_drop below its top (the fingers
-          // then straddle its bulge down to there); a low object on a floor has no such edge
-          // within the stroke, and gets the edges at edge_drop.
-          ReadLine(map, c, dir, max_open * px_per_m + 2.0, 2.0 * po.edge_drop_m, line);
-          Run run = WalkLine(map, line, 2.0 * po.edge_drop_m);
-          if (run.blocked == kTooWide ||
-              (run.blocked < 0 &&
-               std::abs((run.hi_m - run.lo_m).dot(dir)) + run.top_m / fx + need_extra > max_open)) {
-            run = WalkLine(map, line, po.edge_drop_m);
+  // The candidates of every group, in two passes: the first (edges) takes only candidates whose
+  // object edges face the pads (EdgeSlantDeg within max_edge_slant_deg); when it finds none and
+  // best_effort is on, the second takes every clear candidate, and its grasps are best-effort ones.
+  const std::size_t candidates_before = diag.candidates.size();
+  const auto select = [&](bool edges) {
+    finger_blocked.clear();
+    for (const int gi : order) {
+      if (clusters_with_grasp >= po.max_clusters) break;
+      ++clusters_examined;
+      const Group& group = groups[gi];
+      const double px_per_m = group.px_per_m;
+      const std::vector<cv::Point2d>& positions = group.positions;
+      const double offset_px = po.offset_m * px_per_m;
+      const int num_offsets = po.offset_m > 0.0 ? 3 : 1;
+      // First the object along every closing line (cheap), then the footprint checks (costly),
+      // best bound first: a candidate's score without the cost term is at least its bound (the
+      // score with the deepest tips the palm and the reach cap allow), so once max_evaluated clear
+      // candidates are better than a candidate's bound it cannot be among them, nor can any
+      // later one. The kept candidates are the same as when every one is checked; only the counts
+      // of what blocked the others are not taken, and they are reported only when no candidate of
+      // any group is clear.
+      std::vector<Option> walked;
+      thread_local Line line;
+      for (int pi = 0; pi < static_cast<int>(positions.size()); ++pi) {
+        for (int a = 0; a < n; ++a) {
+          const double angle = a * 180.0 / n;
+          const double rad = angle * M_PI / 180.0;
+          const cv::Point2d dir(a == 0 ? 1.0 : std::cos(rad), std::sin(rad));
+          const cv::Point2d across(-dir.y, dir.x);
+          for (int oi = 0; oi < num_offsets; ++oi) {
+            ++num_candidates;
+            const double shift = oi == 0 ? 0.0 : oi == 1 ? -offset_px : offset_px;
+            const cv::Point2d c = positions[pi] + shift * across;
+            // The object's edges where the surface lies twice edge_drop below its top (the fingers
+            // then straddle its bulge down to there); a low object on a floor has no such edge
+            // within the stroke, and gets the edges at edge_drop.
+            ReadLine(map, c, dir, max_open * px_per_m + 2.0, 2.0 * po.edge_drop_m, line);
+            Run run = WalkLine(map, line, 2.0 * po.edge_drop_m);
+            if (run.blocked == kTooWide ||
+                (run.blocked < 0 &&
+                 std::abs((run.hi_m - run.lo_m).dot(dir)) + run.top_m / fx + need_extra >
+                     max_open)) {
+              run = WalkLine(map, line, po.edge_drop_m);
+            }
+            if (run.blocked >= 0) {
+              ++blocked[run.blocked];
+              continue;
+            }
+            const double top = run.top_m;
+            const double extent = std::abs((run.hi_m - run.lo_m).dot(dir)) + top / fx;
+            if (extent < po.min_extent_m) {
+              ++blocked[kNoObject];
+              continue;
+            }
+            if (extent + need_extra > max_open) {
+              ++blocked[kTooWide];
+              continue;
+            }
+            Option o;
+            o.region = gi;
+            o.angle_index = a;
+            o.position = pi;
+            o.offset = oi;
+            o.angle_deg = angle;
+            o.dir = dir;
+            o.center_m = 0.5 * (run.lo_m + run.hi_m);
+            o.opening_m = fixed > 0.0 ? std::min(fixed, max_open) : extent + margin;
+            o.top_m = top;
+            // The edges are read from the run's middle, where the pads close about.
+            o.c_px = cv::Point2d(k.cx + fx * o.center_m.x / top, k.cy + k.fy * o.center_m.y / top);
+            o.drop_m = run.drop_m;
+            walked.push_back(o);
           }
-          if (run.blocked >= 0) {
-            ++blocked[run.blocked];
-            continue;
-          }
-          const double top = run.top_m;
-          const double extent = std::abs((run.hi_m - run.lo_m).dot(dir)) + top / fx;
-          if (extent < po.min_extent_m) {
-            ++blocked[kNoObject];
-            continue;
-          }
-          if (extent + need_extra > max_open) {
-            ++blocked[kTooWide];
-            continue;
-          }
-          Option o;
-          o.region = gi;
-          o.angle_index = a;
-          o.position = pi;
-          o.offset = oi;
-          o.angle_deg = angle;
-          o.dir = dir;
-          o.center_m = 0.5 * (run.lo_m + run.hi_m);
-          o.opening_m = fixed > 0.0 ? std::min(fixed, max_open) : extent + margin;
-          o.top_m = top;
-          o.pre = pre_score(top, deepest_tip(top, top + fo.finger_length_m - fo.palm_clearance_m));
-          walked.push_back(o);
         }
       }
+      for (Option& o : walked) {
+        o.pre = pre_score(o.top_m,
+                          deepest_tip(o.top_m, o.top_m + fo.finger_length_m - fo.palm_clearance_m));
+      }
+      std::sort(walked.begin(), walked.end(),
+                [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
+      // The best max_evaluated clear candidates so far, best first.
+      std::vector<Option> clear;
+      const auto beaten = [&](const Option& o) {
+        return static_cast<int>(clear.size()) >= po.max_evaluated &&
+               Before(clear.back(), o, &Option::pre);
+      };
+      for (Option& o : walked) {
+        if (beaten(o)) break;  // sorted by bound: so is every later one
+        const double top = o.top_m;
+        const GripperRects rects = MakeGripperRects(fo, o.center_m, o.dir, o.opening_m);
+        const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
+        // The fingers first: they block most candidates, and their small rectangles stop at the
+        // first surface above their limit, where the palm's large one, which rarely blocks, is
+        // read to its end. They are read down to the deepest depth the palm's limit can allow
+        // (below), and what lies deeper than the limit it does allow is dropped afterwards: the
+        // same minimum as when read after the palm. A candidate either check blocks is not clear
+        // whichever comes first; only the counts of what blocked it differ, and they are taken
+        // again in the palm-first order when they are reported (no candidate clears).
+        const double stop = floor_needed + fo.finger_clearance_m;
+        const double far_any = top + fo.finger_length_m + fo.finger_clearance_m;
+        double finger = MinDepthUnder(map, rects.finger[0], 0.0, far_any, stop, false);
+        if (finger >= stop) {
+          finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far_any, stop, false));
+        }
+        if (finger - fo.finger_clearance_m < floor_needed) {
+          ++blocked[kFinger];
+          finger_blocked.push_back({o.center_m, o.dir, o.opening_m, top});
+          continue;
+        }
+        // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
+        // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
+        // palm while another pixel of the cell, as close, lies inside (the property test finds
+        // such palms on tall neighbours' edges).
+        const double palm_limit = PalmLimit(map, fo, po, rects.palm, top);
+        if (palm_limit < floor_needed) {
+          ++blocked[kPalm];
+          continue;
+        }
+        // The bound again with the palm's limit: the candidate need not go on when even the
+        // deepest tips the palm allows cannot make it one of the best.
+        o.pre = pre_score(top, deepest_tip(top, palm_limit));
+        if (beaten(o)) continue;
+        // The edges last of the checks that can refuse it: a candidate the fingers or the palm
+        // block is not read, so an oblique one is a clear one (and the best-effort pass, which
+        // takes them, finds something).
+        if (edges && EdgeSlantDeg(map, o.c_px, o.dir, top, o.drop_m, fo.finger_width_m, px_per_m,
+                                  max_open * px_per_m + 2.0) > po.max_edge_slant_deg) {
+          ++blocked[kOblique];
+          continue;
+        }
+        // The fingers' minimum over the depths down to the palm's limit (plus the clearance), as
+        // MinDepthUnder reads that range: nothing there, and it is +inf. (It only rises, so the
+        // fingers still clear.)
+        const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
+        if (!(finger <= static_cast<float>(std::min(far, map.max_depth_m)))) finger = kInf;
+        const double finger_limit = finger - fo.finger_clearance_m;
+        o.tip_m = deepest_tip(top, std::min(palm_limit, finger_limit));
+        if (!input.avoid.empty() &&
+            InAvoidPlace(input.avoid, Eigen::Vector3d(o.center_m.x, o.center_m.y, o.tip_m))) {
+          ++blocked[kAvoided];
+          continue;
+        }
+        o.pre = pre_score(top, o.tip_m);
+        if (beaten(o)) continue;
+        clear.insert(std::upper_bound(clear.begin(), clear.end(), o,
+                                      [](const Option& a, const Option& b) {
+                                        return Before(a, b, &Option::pre);
+                                      }),
+                     o);
+        if (static_cast<int>(clear.size()) > po.max_evaluated) clear.pop_back();
+      }
+      if (clear.empty()) continue;
+      ++clusters_with_grasp;
+      for (Option& o : clear) {
+        // DBP's cost e on the profile through the centre, x_l at the object's depth.
+        const cv::Point2d c_px(k.cx + fx * o.center_m.x / o.top_m,
+                               k.cy + k.fy * o.center_m.y / o.top_m);
+        const double x_l = fx * options.evaluator.max_opening_m / o.top_m;
+        const Profile profile =
+            SampleProfile(diag.ddi_m, c_px, o.angle_deg, x_l, options.evaluator.sample_step_px);
+        o.terms = EvaluateProfile(profile, x_l, options.evaluator);
+        o.score = o.pre + po.cost_weight_m * std::min(o.terms.e, po.cost_cap);
+        ScoredCandidate s;
+        s.candidate.region_index = group.region;
+        s.candidate.cluster_id = group.cluster_id;
+        s.candidate.angle_index = o.angle_index;
+        s.candidate.center_px = c_px;
+        s.candidate.angle_deg = o.angle_deg;
+        s.candidate.width_px = o.opening_m * fx / o.top_m;
+        s.x_l_px = x_l;
+        s.terms = o.terms;
+        diag.candidates.push_back(s);
+      }
+      std::sort(clear.begin(), clear.end(),
+                [](const Option& a, const Option& b) { return Before(a, b, &Option::score); });
+      const int keep = std::min<int>(options.grasps_per_cluster, static_cast<int>(clear.size()));
+      chosen.insert(chosen.end(), clear.begin(), clear.begin() + keep);
     }
-    std::sort(walked.begin(), walked.end(),
-              [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
-    // The best max_evaluated clear candidates so far, best first.
-    std::vector<Option> clear;
-    const auto beaten = [&](const Option& o) {
-      return static_cast<int>(clear.size()) >= po.max_evaluated &&
-             Before(clear.back(), o, &Option::pre);
-    };
-    for (Option& o : walked) {
-      if (beaten(o)) break;  // sorted by bound: so is every later one
-      const double top = o.top_m;
-      const GripperRects rects = MakeGripperRects(fo, o.center_m, o.dir, o.opening_m);
-      const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
-      // The fingers first: they block most candidates, and their small rectangles stop at the
-      // first surface above their limit, where the palm's large one, which rarely blocks, is
-      // read to its end. They are read down to the deepest depth the palm's limit can allow
-      // (below), and what lies deeper than the limit it does allow is dropped afterwards: the
-      // same minimum as when read after the palm. A candidate either check blocks is not clear
-      // whichever comes first; only the counts of what blocked it differ, and they are taken
-      // again in the palm-first order when they are reported (no candidate clears).
-      const double stop = floor_needed + fo.finger_clearance_m;
-      const double far_any = top + fo.finger_length_m + fo.finger_clearance_m;
-      double finger = MinDepthUnder(map, rects.finger[0], 0.0, far_any, stop, false);
-      if (finger >= stop) {
-        finger = std::min(finger, MinDepthUnder(map, rects.finger[1], 0.0, far_any, stop, false));
-      }
-      if (finger - fo.finger_clearance_m < floor_needed) {
-        ++blocked[kFinger];
-        finger_blocked.push_back({o.center_m, o.dir, o.opening_m, top});
-        continue;
-      }
-      // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
-      // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
-      // palm while another pixel of the cell, as close, lies inside (the property test finds
-      // such palms on tall neighbours' edges).
-      const double palm_limit = PalmLimit(map, fo, po, rects.palm, top);
-      if (palm_limit < floor_needed) {
-        ++blocked[kPalm];
-        continue;
-      }
-      // The bound again with the palm's limit: the candidate need not go on when even the
-      // deepest tips the palm allows cannot make it one of the best.
-      o.pre = pre_score(top, deepest_tip(top, palm_limit));
-      if (beaten(o)) continue;
-      // The fingers' minimum over the depths down to the palm's limit (plus the clearance), as
-      // MinDepthUnder reads that range: nothing there, and it is +inf. (It only rises, so the
-      // fingers still clear.)
-      const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
-      if (!(finger <= static_cast<float>(std::min(far, map.max_depth_m)))) finger = kInf;
-      const double finger_limit = finger - fo.finger_clearance_m;
-      o.tip_m = deepest_tip(top, std::min(palm_limit, finger_limit));
-      if (!input.avoid.empty() &&
-          InAvoidPlace(input.avoid, Eigen::Vector3d(o.center_m.x, o.center_m.y, o.tip_m))) {
-        ++blocked[kAvoided];
-        continue;
-      }
-      o.pre = pre_score(top, o.tip_m);
-      if (beaten(o)) continue;
-      clear.insert(std::upper_bound(clear.begin(), clear.end(), o,
-                                    [](const Option& a, const Option& b) {
-                                      return Before(a, b, &Option::pre);
-                                    }),
-                   o);
-      if (static_cast<int>(clear.size()) > po.max_evaluated) clear.pop_back();
-    }
-    if (clear.empty()) continue;
-    ++clusters_with_grasp;
-    for (Option& o : clear) {
-      // DBP's cost e on the profile through the centre, x_l at the object's depth.
-      const cv::Point2d c_px(k.cx + fx * o.center_m.x / o.top_m, k.cy + k.fy * o.center_m.y / o.top_m);
-      const double x_l = fx * options.evaluator.max_opening_m / o.top_m;
-      const Profile profile =
-          SampleProfile(diag.ddi_m, c_px, o.angle_deg, x_l, options.evaluator.sample_step_px);
-      o.terms = EvaluateProfile(profile, x_l, options.evaluator);
-      o.score = o.pre + po.cost_weight_m * std::min(o.terms.e, po.cost_cap);
-      ScoredCandidate s;
-      s.candidate.region_index = group.region;
-      s.candidate.cluster_id = group.cluster_id;
-      s.candidate.angle_index = o.angle_index;
-      s.candidate.center_px = c_px;
-      s.candidate.angle_deg = o.angle_deg;
-      s.candidate.width_px = o.opening_m * fx / o.top_m;
-      s.x_l_px = x_l;
-      s.terms = o.terms;
-      diag.candidates.push_back(s);
-    }
-    std::sort(clear.begin(), clear.end(),
-              [](const Option& a, const Option& b) { return Before(a, b, &Option::score); });
-    const int keep = std::min<int>(options.grasps_per_cluster, static_cast<int>(clear.size()));
-    chosen.insert(chosen.end(), clear.begin(), clear.begin() + keep);
+  };
+  const bool check_edges = po.max_edge_slant_deg < 90.0;
+  select(check_edges);
+  const int oblique = blocked[kOblique];  // candidates the first pass found oblique
+  const bool best_effort = chosen.empty() && po.best_effort && oblique > 0;
+  if (best_effort) {
+    std::fill(std::begin(blocked), std::end(blocked), 0);
+    num_candidates = clusters_with_grasp = clusters_examined = 0;
+    diag.candidates.resize(candidates_before);
+    select(false);
   }
   std::sort(chosen.begin(), chosen.end(),
             [](const Option& a, const Option& b) { return Before(a, b, &Option::score); });
@@ -685,6 +793,11 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
        << " had no object (or one narrower than dbp_plus.min_extent_m) under the centre, "
        << blocked[kAvoided] << " lay in one of the " << input.avoid.size()
        << " places to avoid";
+    if (blocked[kOblique] > 0) {
+      os << ", " << blocked[kOblique]
+         << " faced an object edge slanting from a pad by more than dbp_plus.max_edge_slant_deg = "
+         << po.max_edge_slant_deg << " degrees (dbp_plus.best_effort is off)";
+    }
     result.status = PlanStatus::kNoGrasp;
     result.message = os.str();
     result.grasps.clear();
@@ -701,13 +814,21 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
     g.width_px = o.opening_m * fx / o.top_m;
     g.reach_depth_m = o.tip_m;
     g.R_CG = GraspRotation(o.angle_deg);
-    g.score = o.score;
+    g.score = o.score + (best_effort ? 1.0 : 0.0);
     g.terms = o.terms;
     DBP_CHECK(g.p_CG.allFinite() && std::isfinite(g.width_m) && std::isfinite(g.score));
     result.grasps.push_back(g);
   }
   result.status = PlanStatus::kOk;
   result.message.clear();
+  if (best_effort) {
+    std::ostringstream os;
+    os << "best effort: on every clear candidate an object edge the pads face slants by more "
+          "than dbp_plus.max_edge_slant_deg = "
+       << po.max_edge_slant_deg << " degrees (" << oblique
+       << " candidates); the grasps score 1 more";
+    result.message = os.str();
+  }
 }
 
 }  // namespace internal

@@ -1048,6 +1048,12 @@ TEST(DbpPlus, BadOptionsAreRefusedByName) {
   o = PlusOptions();
   o.plus.grip_weight = std::nan("");
   EXPECT_NE(Thrown([&] { Plan(in, o); }).find("dbp_plus.grip_weight"), std::string::npos);
+  for (const double slant : {-1.0, 91.0, std::nan("")}) {
+    o = PlusOptions();
+    o.plus.max_edge_slant_deg = slant;
+    m = Thrown([&] { Plan(in, o); });
+    EXPECT_NE(m.find("dbp_plus.max_edge_slant_deg"), std::string::npos) << m;
+  }
 }
 
 TEST(DbpPlus, AllInvalidAndEmptyFramesGetNoGraspOrAClearError) {
@@ -1073,6 +1079,98 @@ TEST(DbpPlus, IsDeterministic) {
   }
 }
 
+// A parallelogram top at depth z: `height_px` tall (along v), its top and bottom sides `length_px`
+// long along u, its two ends sheared by shear_deg from the vertical.
+void AddParallelogram(cv::Mat& depth, double cu, double cv_, double length_px, double height_px,
+                      double shear_deg, float z) {
+  const double t = std::tan(shear_deg * M_PI / 180.0);
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      const double x = u - cu, y = v - cv_;
+      if (std::abs(y) <= height_px / 2 && std::abs(x - y * t) <= length_px / 2) {
+        depth.at<float>(v, u) = z;
+      }
+    }
+  }
+}
+
+// The slant of an edge is the angle between it and the pad's face, whatever the side: a box's
+// side turned by theta from the pads, a parallelogram's sheared end; a disc's outline bends
+// symmetrically and fits as 0. The expected angles are the geometry's, not the code's; the
+// tolerance is the pixel grid's (an edge read to +-0.5 px over +-9 px of offsets).
+TEST(EdgeSlant, IsTheAngleBetweenTheEdgeAndThePadFace) {
+  const FootprintOptions fo;
+  const double z = 0.6, px_per_m = kFx / z, drop = 0.03, max_px = 200.0;
+  for (const double theta : {0.0, 10.0, 20.0, 35.0, 50.0}) {
+    cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+    // 40 mm across the closing line (along u) once turned, 150 mm along it.
+    test::AddRotatedBoxTop(depth, kCx, kCy, 150.0 * px_per_m / 1000.0, 40.0 * px_per_m / 1000.0,
+                           90.0 + theta, static_cast<float>(z));
+    const double slant = EdgeSlantDeg(Map(depth), {kCx, kCy}, {1.0, 0.0}, z, drop,
+                                      fo.finger_width_m, px_per_m, max_px);
+    EXPECT_NEAR(slant, theta, 3.5) << "box turned by " << theta;
+  }
+  for (const double shear : {15.0, 30.0, 45.0}) {
+    cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+    AddParallelogram(depth, kCx, kCy, 60.0 * px_per_m / 1000.0, 40.0 * px_per_m / 1000.0, shear,
+                     static_cast<float>(z));
+    const double slant = EdgeSlantDeg(Map(depth), {kCx, kCy}, {1.0, 0.0}, z, drop,
+                                      fo.finger_width_m, px_per_m, max_px);
+    EXPECT_NEAR(slant, shear, 3.5) << "ends sheared by " << shear;
+    // Closing across the parallelogram (along v), the pads face its top and bottom sides.
+    EXPECT_LT(EdgeSlantDeg(Map(depth), {kCx, kCy}, {0.0, 1.0}, z, drop, fo.finger_width_m, px_per_m,
+                           max_px),
+              3.5);
+  }
+  cv::Mat disc = FlatDepth(kW, kH, 0.7f);
+  const double r_px = 0.02 * px_per_m;
+  cv::circle(disc, cv::Point(static_cast<int>(kCx), static_cast<int>(kCy)),
+             static_cast<int>(std::lround(r_px)), cv::Scalar(z), cv::FILLED);
+  for (const double a : {0.0, 30.0, 60.0, 90.0}) {
+    const cv::Point2d dir(std::cos(a * M_PI / 180.0), std::sin(a * M_PI / 180.0));
+    EXPECT_LT(
+        EdgeSlantDeg(Map(disc), {kCx, kCy}, dir, z, drop, fo.finger_width_m, px_per_m, max_px), 3.5)
+        << "disc, closing at " << a << " degrees";
+  }
+  const std::string m = Thrown([&] {
+    EdgeSlantDeg(Map(disc), {kCx, kCy}, {1.0, 1.0}, z, drop, fo.finger_width_m, px_per_m, max_px);
+  });
+  EXPECT_NE(m.find("unit direction"), std::string::npos) << m;
+  EXPECT_NE(Thrown([&] {
+              EdgeSlantDeg(Map(disc), {kCx, kCy}, {1.0, 0.0}, z, std::nan(""), fo.finger_width_m,
+                           px_per_m, max_px);
+            }).find("drop nan"),
+            std::string::npos);
+}
+
+// A frame where no clear candidate's edges face the pads: with best_effort (the default) DBP+
+// still grasps, says so and scores the grasp 1 higher; without it the frame gets no_grasp that
+// counts the oblique candidates. A box turned by 4 degrees is turned from every one of the 20
+// closing directions (9 degrees apart): a limit of 0 rules out every candidate on it (the pixel
+// grid blurs a slant by a few degrees, but none reads as exactly 0), the default 30 not the best.
+TEST(DbpPlus, OnlyObliqueCandidatesGiveABestEffortGraspOrNoGraspThatSaysSo) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  test::AddRotatedBoxTop(depth, kCx, kCy, 0.07 * kFx / 0.6, 0.03 * kFx / 0.6, 4.0, 0.6f);
+  PlannerOptions o = PlusOptions();
+  const PlanResult normal = Plan(Input(depth), o);
+  ASSERT_EQ(normal.status, PlanStatus::kOk) << normal.message;
+  EXPECT_LT(normal.grasps.front().score, 1.0);
+  EXPECT_EQ(normal.message, "");
+  o.plus.max_edge_slant_deg = 0.0;
+  const PlanResult effort = Plan(Input(depth), o);
+  ASSERT_EQ(effort.status, PlanStatus::kOk) << effort.message;
+  EXPECT_NE(effort.message.find("best effort"), std::string::npos) << effort.message;
+  EXPECT_NEAR(effort.grasps.front().score, normal.grasps.front().score + 1.0, 1e-9);
+  EXPECT_EQ(effort.grasps.front().angle_deg, normal.grasps.front().angle_deg);
+  o.plus.best_effort = false;
+  const PlanResult none = Plan(Input(depth), o);
+  ASSERT_EQ(none.status, PlanStatus::kNoGrasp);
+  EXPECT_NE(none.message.find("dbp_plus.max_edge_slant_deg = 0 degrees"), std::string::npos)
+      << none.message;
+  o.plus.max_edge_slant_deg = 90.0;  // off
+  EXPECT_EQ(Plan(Input(depth), o).grasps.front().score, normal.grasps.front().score);
+}
+
 TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   PlannerOptions o;
   o.method = Method::kDbpPlus;
@@ -1089,6 +1187,8 @@ TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   o.plus.min_extent_m = 0.01;
   o.plus.grip_weight = 1.5;
   o.plus.cost_cap = 3.0;
+  o.plus.max_edge_slant_deg = 45.0;
+  o.plus.best_effort = false;
   const PlannerOptions back = ParsePlannerConfig(ToYaml(o), "round-trip");
   EXPECT_EQ(back.method, Method::kDbpPlus);
   EXPECT_EQ(back.footprint.stroke_m, 0.1);
@@ -1104,6 +1204,8 @@ TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   EXPECT_EQ(back.plus.min_extent_m, 0.01);
   EXPECT_EQ(back.plus.grip_weight, 1.5);
   EXPECT_EQ(back.plus.cost_cap, 3.0);
+  EXPECT_EQ(back.plus.max_edge_slant_deg, 45.0);
+  EXPECT_FALSE(back.plus.best_effort);
   EXPECT_EQ(ParsePlannerConfig("method: dbp+\n", "t").method, Method::kDbpPlus);
   std::string m = Thrown([] { ParsePlannerConfig("footprint: {palm_width_m: abc}\n", "t.yaml"); });
   EXPECT_NE(m.find("footprint.palm_width_m"), std::string::npos) << m;

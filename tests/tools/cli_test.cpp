@@ -352,6 +352,13 @@ TEST_F(CliTest, RealNpyFrame) {
   const double valid = doc.at("counts").at("valid").get<double>() / (640 * 480);
   EXPECT_GT(valid, 0.55);
   EXPECT_LT(valid, 0.7);
+  // Seen from the side, the box's front face has no edges that face DBP+'s pads: the table says
+  // that its grasp is a best-effort one.
+  const Outcome plus = Dbp({"plan", "--depth", (dir / "cheezit_depth.npy").string(), "--intrinsics",
+                            (dir / "camera-intrinsics.txt").string(), "--method", "dbp+", "--roi",
+                            "160,100,480,400"});
+  ASSERT_EQ(plus.code, 0) << plus.err;
+  EXPECT_NE(plus.out.find("note: best effort"), std::string::npos) << plus.out;
 }
 
 TEST_F(CliTest, NoGraspExitsWith3AndSaysWhy) {

@@ -65,6 +65,19 @@ struct DbpPlusOptions {
   double grip_weight = 0.5;
   double cost_weight_m = 0.01;
   double cost_cap = 10.0;
+  /// Edges facing the pads: a candidate whose object edge on either side slants from the pad's
+  /// face by more than this [degrees] (EdgeSlantDeg over the finger width, with the drop that
+  /// ended its run), in [0, 90], is taken only as a best-effort grasp (below). 90 turns the
+  /// check off. Default 30: a pad on a surface that slants
+  /// more meets normals outside the friction cone of pads on plastic or card (mu about 0.5,
+  /// 26.6 degrees), such as the side of a tilted bottle closed along its axis or the end of one
+  /// closed obliquely; docs/results.md ("DBP+ against its targets") measures it.
+  double max_edge_slant_deg = 30.0;
+  /// When no clear candidate passes the edge check, take the best clear one anyway: a best-effort
+  /// grasp, its score 1 higher and the plan's message saying so. Off: such a frame gets no_grasp,
+  /// its message counting the oblique candidates. Default true: a bin is cleared further (the
+  /// sweeps: half of these grasps hold), at a lower success rate per attempt.
+  bool best_effort = true;
 
   /// Throws std::invalid_argument naming the field ("dbp_plus.top_radius_m", ...) and its value.
   void Validate() const;
@@ -86,5 +99,20 @@ struct ObstacleMap;
 /// the earlier cell in raster order). Closest first, at most `max_tops`. Throws
 /// std::invalid_argument for top_radius_m not finite and > 0 or max_tops < 0.
 std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m, int max_tops);
+
+/// How far the object's edges that the two pads face slant from the pads' faces [degrees], for
+/// a closing line through `centre_px` along the unit image direction `dir` over an object whose
+/// top lies at `top_m`: on five lines parallel to the closing line, at 0, +-0.2 and +-0.4
+/// pad_width_m across it (px_per_m pixels a metre), each walked from its point beside the centre
+/// outwards on both sides until a pixel has no reading (ObstacleMap::known) or lies more than
+/// drop_m below top_m (at most max_px), the edge's position along the line is fitted against the
+/// offset by least squares on each side; the larger of the two sides' angles (0: the edge is
+/// perpendicular to the closing line). A line whose start is off the object (the pad reaches past
+/// its end) or that meets no edge gives no point, and a side with fewer than three points counts
+/// as 0. A symmetric bend (a disc's outline, a V) fits as 0. Throws std::invalid_argument for a
+/// centre or direction not finite, a direction not of unit length, or a drop, pad width,
+/// px_per_m or max_px not finite and > 0.
+double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir, double top_m,
+                    double drop_m, double pad_width_m, double px_per_m, double max_px);
 
 }  // namespace dbp
