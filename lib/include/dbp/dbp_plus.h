@@ -75,8 +75,9 @@ struct DbpPlusOptions {
   double max_edge_slant_deg = 30.0;
   /// When no clear candidate passes the edge check, take the best clear one anyway: a best-effort
   /// grasp, its score 1 higher and the plan's message saying so. Off: such a frame gets no_grasp,
-  /// its message counting the oblique candidates. Default true: a bin is cleared further (the
-  /// sweeps: half of these grasps hold), at a lower success rate per attempt.
+  /// its message counting the oblique candidates. Default true: a bin is cleared further, at a
+  /// lower success rate per attempt (docs/results.md, "DBP+ against its targets": cosmetics DR
+  /// 13.9 -> 16.6 %, GSR 87.2 -> 80.9 %).
   bool best_effort = true;
 
   /// Throws std::invalid_argument naming the field ("dbp_plus.top_radius_m", ...) and its value.
