@@ -648,13 +648,11 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
             // The edges are read from the run's middle, where the pads close about.
             o.c_px = cv::Point2d(k.cx + fx * o.center_m.x / top, k.cy + k.fy * o.center_m.y / top);
             o.drop_m = run.drop_m;
+            o.pre =
+                pre_score(top, deepest_tip(top, top + fo.finger_length_m - fo.palm_clearance_m));
             walked.push_back(o);
           }
         }
-      }
-      for (Option& o : walked) {
-        o.pre = pre_score(o.top_m,
-                          deepest_tip(o.top_m, o.top_m + fo.finger_length_m - fo.palm_clearance_m));
       }
       std::sort(walked.begin(), walked.end(),
                 [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
