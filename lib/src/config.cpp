@@ -189,34 +189,38 @@ class ConfigReader {
         });
   }
   void ReadDbpPlus(const YAML::Node& node, const std::string& prefix, DbpPlusOptions& o) const {
-    ForEach(node, prefix,
-            {"top_radius_m", "max_tops", "max_scene_tops", "offset_m", "edge_drop_m",
-             "min_extent_m", "min_grip_m", "max_clusters", "max_evaluated", "grip_weight",
-             "cost_weight_m", "cost_cap", "max_edge_slant_deg", "best_effort"},
-            [&](const std::string& name, const YAML::Node& v, const std::string& path) {
-              if (name == "max_tops") {
-                o.max_tops = Integer(v, path);
-              } else if (name == "max_scene_tops") {
-                o.max_scene_tops = Integer(v, path);
-              } else if (name == "max_clusters") {
-                o.max_clusters = Integer(v, path);
-              } else if (name == "max_evaluated") {
-                o.max_evaluated = Integer(v, path);
-              } else if (name == "best_effort") {
-                o.best_effort = Bool(v, path);
-              } else {
-                const double x = Number(v, path);
-                if (name == "top_radius_m") o.top_radius_m = x;
-                if (name == "offset_m") o.offset_m = x;
-                if (name == "edge_drop_m") o.edge_drop_m = x;
-                if (name == "min_extent_m") o.min_extent_m = x;
-                if (name == "min_grip_m") o.min_grip_m = x;
-                if (name == "grip_weight") o.grip_weight = x;
-                if (name == "cost_weight_m") o.cost_weight_m = x;
-                if (name == "cost_cap") o.cost_cap = x;
-                if (name == "max_edge_slant_deg") o.max_edge_slant_deg = x;
-              }
-            });
+    ForEach(
+        node, prefix,
+        {"top_radius_m", "max_tops", "max_scene_tops", "offset_m", "edge_drop_m", "min_extent_m",
+         "min_grip_m", "max_clusters", "max_evaluated", "grip_weight", "cost_weight_m", "cost_cap",
+         "max_edge_slant_deg", "max_off_centre", "best_effort", "grip_to_outline"},
+        [&](const std::string& name, const YAML::Node& v, const std::string& path) {
+          if (name == "max_tops") {
+            o.max_tops = Integer(v, path);
+          } else if (name == "max_scene_tops") {
+            o.max_scene_tops = Integer(v, path);
+          } else if (name == "max_clusters") {
+            o.max_clusters = Integer(v, path);
+          } else if (name == "max_evaluated") {
+            o.max_evaluated = Integer(v, path);
+          } else if (name == "best_effort") {
+            o.best_effort = Bool(v, path);
+          } else if (name == "grip_to_outline") {
+            o.grip_to_outline = Bool(v, path);
+          } else {
+            const double x = Number(v, path);
+            if (name == "top_radius_m") o.top_radius_m = x;
+            if (name == "offset_m") o.offset_m = x;
+            if (name == "edge_drop_m") o.edge_drop_m = x;
+            if (name == "min_extent_m") o.min_extent_m = x;
+            if (name == "min_grip_m") o.min_grip_m = x;
+            if (name == "grip_weight") o.grip_weight = x;
+            if (name == "cost_weight_m") o.cost_weight_m = x;
+            if (name == "cost_cap") o.cost_cap = x;
+            if (name == "max_edge_slant_deg") o.max_edge_slant_deg = x;
+            if (name == "max_off_centre") o.max_off_centre = x;
+          }
+        });
   }
   void ReadFilter(const YAML::Node& node, const std::string& prefix, DepthFilterOptions& o) const {
     ForEach(node, prefix, {"keep_fraction", "background_tolerance_m"},
@@ -394,6 +398,8 @@ std::string ToYaml(const PlannerOptions& o) {
      << "  # narrowest object grasped, [0, 1]\n"
      << "  min_grip_m: " << YamlNumber(o.plus.min_grip_m)
      << "  # tips at least this far below the top, (0, 1]\n"
+     << "  grip_to_outline: " << (o.plus.grip_to_outline ? "true" : "false")
+     << "  # tips down to the object's outline too\n"
      << "  max_clusters: " << o.plus.max_clusters << "  # clusters with a clear grasp, >= 1\n"
      << "  max_evaluated: " << o.plus.max_evaluated << "  # costs computed per cluster, >= 1\n"
      << "  grip_weight: " << YamlNumber(o.plus.grip_weight) << "  # [0, 10]\n"
@@ -401,8 +407,10 @@ std::string ToYaml(const PlannerOptions& o) {
      << "  cost_cap: " << YamlNumber(o.plus.cost_cap) << "  # (0, 1e6]\n"
      << "  max_edge_slant_deg: " << YamlNumber(o.plus.max_edge_slant_deg)
      << "  # edges facing the pads, [0, 90], 90: off\n"
+     << "  max_off_centre: " << YamlNumber(o.plus.max_off_centre)
+     << "  # closing line off the object's middle, [0, 1], 1: off\n"
      << "  best_effort: " << (o.plus.best_effort ? "true" : "false")
-     << "  # an oblique grasp when nothing else clears\n";
+     << "  # an oblique or off-centre grasp when nothing else clears\n";
   return os.str();
 }
 

@@ -30,7 +30,17 @@ double MsSince(Clock::time_point start) {
 }
 
 // Why a candidate was dropped (the no_grasp message counts them).
-enum Blocked { kNoObject, kTooWide, kFinger, kPalm, kAvoided, kOutside, kOblique, kNumBlocked };
+enum Blocked {
+  kNoObject,
+  kTooWide,
+  kFinger,
+  kPalm,
+  kAvoided,
+  kOutside,
+  kOblique,
+  kOffCentre,
+  kNumBlocked
+};
 
 // The object along one closing line: its run of pixels from the centre out to where the surface
 // drops edge_drop below its top, on both sides.
@@ -39,6 +49,7 @@ struct Run {
   double top_m = kInf;              // smallest obstacle depth along the run
   cv::Point2d lo_m, hi_m;           // lateral positions of the run's two end pixels
   double drop_m = 0.0;              // the drop that ended it
+  double outline_m = 0.0;           // the deeper of the two end pixels' depths
 };
 
 // A closing line's pixels, read once for the walks with every drop (WalkLine): from the centre
@@ -165,7 +176,16 @@ Run WalkLine(const ObstacleMap& map, const Line& line, double drop_m) {
   };
   run.lo_m = lateral(end[0]);
   run.hi_m = lateral(end[1]);
+  run.outline_m =
+      std::max(depth.at<float>(end[0].y, end[0].x), depth.at<float>(end[1].y, end[1].x));
   return run;
+}
+
+// Whether pixel (u, v) is in the image, a reading inside the workspace and no deeper than
+// `limit_m` (the object's pixels as ObjectAcross and EdgeSlantDeg read them).
+bool OnObject(const ObstacleMap& map, int u, int v, double limit_m) {
+  return u >= 0 && v >= 0 && u < map.depth_m.cols && v < map.depth_m.rows &&
+         map.known.ptr<uint8_t>(v)[u] && map.depth_m.ptr<float>(v)[u] <= limit_m;
 }
 
 // One clear candidate.
@@ -182,6 +202,7 @@ struct Option {
   double tip_m = 0.0;
   cv::Point2d c_px;     // center_m in the image, at the object's top
   double drop_m = 0.0;  // the drop that ended its run
+  double grip_m = 0.0;  // how far below the top the tips must reach
   double pre = 0.0;    // score without the cost term
   double score = 0.0;
   CostTerms terms;
@@ -201,14 +222,16 @@ struct Blocking {
   cv::Point2d center_m, dir;
   double opening_m = 0.0;
   double top_m = 0.0;
+  double grip_m = 0.0;
 };
 
 // The deepest the tips may go for the palm (footprint `palm`) over an object whose top lies at
-// `top` [m]: the palm's underside (tips - finger length) stays palm_clearance above every
-// surface under it; the object's own top lies under the palm too (a coarse cell may miss it).
-double PalmLimit(const ObstacleMap& map, const FootprintOptions& fo, const DbpPlusOptions& po,
-                 const LateralRect& palm, double top) {
-  const double floor_needed = top + po.min_grip_m;
+// `top` [m], the tips needing to reach `grip` below it: the palm's underside (tips - finger
+// length) stays palm_clearance above every surface under it; the object's own top lies under the
+// palm too (a coarse cell may miss it).
+double PalmLimit(const ObstacleMap& map, const FootprintOptions& fo, const LateralRect& palm,
+                 double top, double grip) {
+  const double floor_needed = top + grip;
   const double under =
       MinDepthUnder(map, palm, 0.0, top + fo.finger_length_m,
                     floor_needed - fo.finger_length_m + fo.palm_clearance_m, false);
@@ -330,6 +353,9 @@ void DbpPlusOptions::Validate() const {
         max_edge_slant_deg <= 90.0)) {
     Bad("max_edge_slant_deg", max_edge_slant_deg, "in [0, 90] degrees (90: off)");
   }
+  if (!(std::isfinite(max_off_centre) && max_off_centre >= 0.0 && max_off_centre <= 1.0)) {
+    Bad("max_off_centre", max_off_centre, "in [0, 1] (1: off)");
+  }
 }
 
 std::vector<cv::Point> FindTops(const PixelSet& pixels, const Region& region, double radius_px,
@@ -435,6 +461,60 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
   return tops;
 }
 
+AcrossExtent ObjectAcross(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir,
+                          double top_m, double drop_m, double max_px) {
+  if (!(std::isfinite(centre_px.x) && std::isfinite(centre_px.y) && std::isfinite(dir.x) &&
+        std::isfinite(dir.y) && std::abs(std::hypot(dir.x, dir.y) - 1.0) < 1e-6 &&
+        std::isfinite(top_m) && std::isfinite(drop_m) && drop_m > 0.0 && std::isfinite(max_px) &&
+        max_px > 0.0)) {
+    std::ostringstream os;
+    os << "ObjectAcross: needs a finite centre, a unit direction and finite top, drop > 0 and "
+          "max_px > 0; got centre ("
+       << centre_px.x << ", " << centre_px.y << "), direction (" << dir.x << ", " << dir.y
+       << "), top " << top_m << ", drop " << drop_m << ", max_px " << max_px;
+    throw std::invalid_argument(os.str());
+  }
+  const cv::Mat& depth = map.depth_m;
+  const cv::Point2d across(-dir.y, dir.x);
+  const auto on_object = [&](int u, int v) { return OnObject(map, u, v, top_m + drop_m); };
+  AcrossExtent extent;
+  const int cu = internal::RoundHalfAway(centre_px.x), cv_ = internal::RoundHalfAway(centre_px.y);
+  if (!on_object(cu, cv_)) return extent;
+  extent.on_object = true;
+  const Intrinsics& k = map.intrinsics;
+  const double centre = (centre_px.x - k.cx) / k.fx * top_m * across.x +
+                        (centre_px.y - k.cy) / k.fy * top_m * across.y;
+  constexpr double kStep = 0.5;
+  const int steps = static_cast<int>(std::ceil(max_px / kStep));
+  for (int side = 0; side < 2; ++side) {
+    const double sign = side == 0 ? -1.0 : 1.0;
+    int u = cu, v = cv_;
+    bool open = true;
+    for (int i = 1; i <= steps; ++i) {
+      const int next_u = internal::RoundHalfAway(centre_px.x + i * kStep * sign * across.x);
+      const int next_v = internal::RoundHalfAway(centre_px.y + i * kStep * sign * across.y);
+      if (next_u == u && next_v == v) continue;
+      if (next_u < 0 || next_v < 0 || next_u >= depth.cols || next_v >= depth.rows) break;
+      if (!on_object(next_u, next_v)) {
+        open = false;
+        break;
+      }
+      u = next_u;
+      v = next_v;
+    }
+    const double d = depth.ptr<float>(v)[u];
+    const double at = map.xn[u] * d * across.x + map.yn[v] * d * across.y - centre;
+    if (side == 0) {
+      extent.lo_m = std::min(at, 0.0);
+      extent.lo_open = open;
+    } else {
+      extent.hi_m = std::max(at, 0.0);
+      extent.hi_open = open;
+    }
+  }
+  return extent;
+}
+
 double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir, double top_m,
                     double drop_m, double pad_width_m, double px_per_m, double max_px) {
   if (!(std::isfinite(centre_px.x) && std::isfinite(centre_px.y) && std::isfinite(dir.x) &&
@@ -452,10 +532,7 @@ double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d d
   }
   const cv::Mat& depth = map.depth_m;
   const cv::Point2d across(-dir.y, dir.x);
-  const auto on_object = [&](int u, int v) {
-    return u >= 0 && v >= 0 && u < depth.cols && v < depth.rows && map.known.ptr<uint8_t>(v)[u] &&
-           depth.ptr<float>(v)[u] <= top_m + drop_m;
-  };
+  const auto on_object = [&](int u, int v) { return OnObject(map, u, v, top_m + drop_m); };
   // A point's position along the closing line, laterally at its own depth [m].
   const auto along = [&](int u, int v) {
     const double d = depth.ptr<float>(v)[u];
@@ -515,6 +592,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
 
   auto t = Clock::now();
   const ObstacleMap map = MakeObstacleMap(depth_m, k, input.workspace, fo, input.background_m);
+  result.timing_ms["map"] = MsSince(t);
   diag.ddi_m = ComputeDdi(depth_m, options.ddi);
   result.timing_ms["ddi"] = MsSince(t);
 
@@ -529,6 +607,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
     std::vector<cv::Point2d> positions;
   };
   std::vector<Group> groups;
+  const auto t_tops = Clock::now();
   for (std::size_t i = 0; i < diag.regions.size(); ++i) {
     if (!reachable[i]) continue;
     const Region& region = diag.regions[i];
@@ -554,6 +633,8 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
     g.positions.emplace_back(p.x, p.y);
     groups.push_back(std::move(g));
   }
+  result.timing_ms["tops"] = MsSince(t_tops);
+  double walk_ms = 0.0, check_ms = 0.0, cost_ms = 0.0;
   std::vector<int> order(groups.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](int a, int b) {
@@ -566,8 +647,8 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const double need_extra = fixed > 0.0 ? 0.0 : margin;
   const double max_grip = options.reach.max_grip_depth_m;
   // The tips: as deep as `limit` (the palm's and the fingers' limits) and the reach cap allow.
-  const auto deepest_tip = [&](double top, double limit) {
-    return max_grip > 0.0 ? std::min(limit, top + std::max(max_grip, po.min_grip_m)) : limit;
+  const auto deepest_tip = [&](double top, double limit, double grip) {
+    return max_grip > 0.0 ? std::min(limit, top + std::max(max_grip, grip)) : limit;
   };
   // The score without the cost term: higher objects and deeper tips first. Monotonic in the
   // tips' depth, so the deepest tips allowed give a bound.
@@ -575,13 +656,28 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   int blocked[kNumBlocked] = {};
   int num_candidates = 0, clusters_with_grasp = 0, clusters_examined = 0;
   std::vector<Option> chosen;
+  const bool check_edges = po.max_edge_slant_deg < 90.0;
+  const bool check_centre = po.max_off_centre < 1.0;
   // The candidates the fingers blocked, for the counts of a frame where none clears.
   thread_local std::vector<Blocking> finger_blocked;
-  // The candidates of every group, in two passes: the first (edges) takes only candidates whose
-  // object edges face the pads (EdgeSlantDeg within max_edge_slant_deg); when it finds none and
-  // best_effort is on, the second takes every clear candidate, and its grasps are best-effort ones.
+  // The candidates of every group, in two passes: the first (strict) takes only candidates whose
+  // object edges face the pads (EdgeSlantDeg within max_edge_slant_deg) and whose closing line
+  // lies near the object's middle across it (ObjectAcross, max_off_centre); when it finds none
+  // and best_effort is on, the second takes every clear candidate, and its grasps are best-effort
+  // ones.
   const std::size_t candidates_before = diag.candidates.size();
-  const auto select = [&](bool edges) {
+  const double half_pad = 0.5 * fo.finger_width_m;
+  // How far across a closing line the object is read: longer than any object a bin holds.
+  constexpr double kMaxAcrossM = 0.3;
+  // How far the closing line lies off the object's middle across it [m], signed (towards hi),
+  // or 0 when within max_off_centre of the half extent or half a pad of it.
+  const auto OffCentreM = [&](const AcrossExtent& ax) {
+    const double mid = 0.5 * (ax.lo_m + ax.hi_m), half = 0.5 * (ax.hi_m - ax.lo_m);
+    return std::abs(mid) > std::max(po.max_off_centre * half, half_pad) ? mid : 0.0;
+  };
+  // Walked candidates of the first pass whose tips must reach deeper than min_grip_m.
+  int deeper = 0;
+  const auto select = [&](bool strict, bool outline) {
     finger_blocked.clear();
     for (const int gi : order) {
       if (clusters_with_grasp >= po.max_clusters) break;
@@ -598,6 +694,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
       // later one. The kept candidates are the same as when every one is checked; only the counts
       // of what blocked the others are not taken, and they are reported only when no candidate of
       // any group is clear.
+      auto t_stage = Clock::now();
       std::vector<Option> walked;
       thread_local Line line;
       for (int pi = 0; pi < static_cast<int>(positions.size()); ++pi) {
@@ -606,9 +703,17 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
           const double rad = angle * M_PI / 180.0;
           const cv::Point2d dir(a == 0 ? 1.0 : std::cos(rad), std::sin(rad));
           const cv::Point2d across(-dir.y, dir.x);
-          for (int oi = 0; oi < num_offsets; ++oi) {
+          // Offset 3: the centre moved across the closing line to the object's middle, when the
+          // first candidate's line lies off it (the check below would refuse it).
+          double centred_px = 0.0;
+          bool centred = false;
+          for (int oi = 0; oi < 4; ++oi) {
+            if (oi == 3 ? !centred : oi >= num_offsets) continue;
             ++num_candidates;
-            const double shift = oi == 0 ? 0.0 : oi == 1 ? -offset_px : offset_px;
+            const double shift = oi == 0   ? 0.0
+                                 : oi == 1 ? -offset_px
+                                 : oi == 2 ? offset_px
+                                           : centred_px;
             const cv::Point2d c = positions[pi] + shift * across;
             // The object's edges where the surface lies twice edge_drop below its top (the fingers
             // then straddle its bulge down to there); a low object on a floor has no such edge
@@ -648,14 +753,29 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
             // The edges are read from the run's middle, where the pads close about.
             o.c_px = cv::Point2d(k.cx + fx * o.center_m.x / top, k.cy + k.fy * o.center_m.y / top);
             o.drop_m = run.drop_m;
-            o.pre =
-                pre_score(top, deepest_tip(top, top + fo.finger_length_m - fo.palm_clearance_m));
+            // The pads reach the object's outline along the line (where the run ended): above
+            // it, on a rounded object (a lying can, a ball), they would meet a surface that
+            // faces upwards.
+            o.grip_m = outline ? std::max(po.min_grip_m, run.outline_m - top) : po.min_grip_m;
+            deeper += o.grip_m > po.min_grip_m;
+            if (oi == 0 && strict && check_centre) {
+              const double mid =
+                  OffCentreM(ObjectAcross(map, o.c_px, dir, top, o.drop_m, kMaxAcrossM * px_per_m));
+              if (mid != 0.0) {
+                centred = true;
+                centred_px = mid * fx / top;
+              }
+            }
+            o.pre = pre_score(
+                top, deepest_tip(top, top + fo.finger_length_m - fo.palm_clearance_m, o.grip_m));
             walked.push_back(o);
           }
         }
       }
       std::sort(walked.begin(), walked.end(),
                 [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
+      walk_ms += MsSince(t_stage);
+      t_stage = Clock::now();
       // The best max_evaluated clear candidates so far, best first.
       std::vector<Option> clear;
       const auto beaten = [&](const Option& o) {
@@ -666,7 +786,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
         if (beaten(o)) break;  // sorted by bound: so is every later one
         const double top = o.top_m;
         const GripperRects rects = MakeGripperRects(fo, o.center_m, o.dir, o.opening_m);
-        const double floor_needed = top + po.min_grip_m;  // shallowest acceptable tips
+        const double floor_needed = top + o.grip_m;  // shallowest acceptable tips
         // The fingers first: they block most candidates, and their small rectangles stop at the
         // first surface above their limit, where the palm's large one, which rarely blocks, is
         // read to its end. They are read down to the deepest depth the palm's limit can allow
@@ -682,28 +802,35 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
         }
         if (finger - fo.finger_clearance_m < floor_needed) {
           ++blocked[kFinger];
-          finger_blocked.push_back({o.center_m, o.dir, o.opening_m, top});
+          finger_blocked.push_back({o.center_m, o.dir, o.opening_m, top, o.grip_m});
           continue;
         }
         // Palm: its underside (tips - finger length) stays palm_clearance above everything. At
         // full resolution: on the coarse cells a cell's closest pixel may lie just outside the
         // palm while another pixel of the cell, as close, lies inside (the property test finds
         // such palms on tall neighbours' edges).
-        const double palm_limit = PalmLimit(map, fo, po, rects.palm, top);
+        const double palm_limit = PalmLimit(map, fo, rects.palm, top, o.grip_m);
         if (palm_limit < floor_needed) {
           ++blocked[kPalm];
           continue;
         }
         // The bound again with the palm's limit: the candidate need not go on when even the
         // deepest tips the palm allows cannot make it one of the best.
-        o.pre = pre_score(top, deepest_tip(top, palm_limit));
+        o.pre = pre_score(top, deepest_tip(top, palm_limit, o.grip_m));
         if (beaten(o)) continue;
         // The edges last of the checks that can refuse it: a candidate the fingers or the palm
         // block is not read, so an oblique one is a clear one (and the best-effort pass, which
         // takes them, finds something).
-        if (edges && EdgeSlantDeg(map, o.c_px, o.dir, top, o.drop_m, fo.finger_width_m, px_per_m,
-                                  max_open * px_per_m + 2.0) > po.max_edge_slant_deg) {
+        if (strict && check_edges &&
+            EdgeSlantDeg(map, o.c_px, o.dir, top, o.drop_m, fo.finger_width_m, px_per_m,
+                         max_open * px_per_m + 2.0) > po.max_edge_slant_deg) {
           ++blocked[kOblique];
+          continue;
+        }
+        if (strict && check_centre &&
+            OffCentreM(ObjectAcross(map, o.c_px, o.dir, top, o.drop_m, kMaxAcrossM * px_per_m)) !=
+                0.0) {
+          ++blocked[kOffCentre];
           continue;
         }
         // The fingers' minimum over the depths down to the palm's limit (plus the clearance), as
@@ -712,7 +839,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
         const double far = std::min(palm_limit, top + fo.finger_length_m) + fo.finger_clearance_m;
         if (!(finger <= static_cast<float>(std::min(far, map.max_depth_m)))) finger = kInf;
         const double finger_limit = finger - fo.finger_clearance_m;
-        o.tip_m = deepest_tip(top, std::min(palm_limit, finger_limit));
+        o.tip_m = deepest_tip(top, std::min(palm_limit, finger_limit), o.grip_m);
         if (!input.avoid.empty() &&
             InAvoidPlace(input.avoid, Eigen::Vector3d(o.center_m.x, o.center_m.y, o.tip_m))) {
           ++blocked[kAvoided];
@@ -727,6 +854,8 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
                      o);
         if (static_cast<int>(clear.size()) > po.max_evaluated) clear.pop_back();
       }
+      check_ms += MsSince(t_stage);
+      t_stage = Clock::now();
       if (clear.empty()) continue;
       ++clusters_with_grasp;
       for (Option& o : clear) {
@@ -753,28 +882,42 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
                 [](const Option& a, const Option& b) { return Before(a, b, &Option::score); });
       const int keep = std::min<int>(options.grasps_per_cluster, static_cast<int>(clear.size()));
       chosen.insert(chosen.end(), clear.begin(), clear.begin() + keep);
+      cost_ms += MsSince(t_stage);
     }
   };
-  const bool check_edges = po.max_edge_slant_deg < 90.0;
-  select(check_edges);
-  const int oblique = blocked[kOblique];  // candidates the first pass found oblique
-  const bool best_effort = chosen.empty() && po.best_effort && oblique > 0;
-  if (best_effort) {
+  select(check_edges || check_centre, po.grip_to_outline);
+  // The candidates the first pass found oblique or off the object's middle, and those whose
+  // tips had to reach deeper than min_grip_m.
+  const int oblique = blocked[kOblique], off_centre = blocked[kOffCentre];
+  const int shallow = deeper;
+  // Best effort: the second pass without the edge and middle checks, the third without the
+  // outline too.
+  int pass = 1;
+  bool last_outline = po.grip_to_outline;
+  const auto again = [&](bool outline) {
+    last_outline = outline;
     std::fill(std::begin(blocked), std::end(blocked), 0);
     num_candidates = clusters_with_grasp = clusters_examined = 0;
     diag.candidates.resize(candidates_before);
-    select(false);
-  }
+    ++pass;
+    select(false, outline);
+  };
+  if (chosen.empty() && po.best_effort && oblique + off_centre > 0) again(po.grip_to_outline);
+  if (chosen.empty() && po.best_effort && shallow > 0) again(false);
+  const bool best_effort = pass > 1;
   std::sort(chosen.begin(), chosen.end(),
             [](const Option& a, const Option& b) { return Before(a, b, &Option::score); });
   result.timing_ms["footprint"] = MsSince(t);
+  result.timing_ms["walk"] = walk_ms;
+  result.timing_ms["check"] = check_ms;
+  result.timing_ms["cost"] = cost_ms;
 
   if (chosen.empty()) {
     // Every candidate was checked (none clears, so none was skipped): those the fingers blocked
     // count as blocked by the palm when the palm blocks them too, as when it is checked first.
     for (const Blocking& b : finger_blocked) {
       const GripperRects rects = MakeGripperRects(fo, b.center_m, b.dir, b.opening_m);
-      if (PalmLimit(map, fo, po, rects.palm, b.top_m) < b.top_m + po.min_grip_m) {
+      if (PalmLimit(map, fo, rects.palm, b.top_m, b.grip_m) < b.top_m + b.grip_m) {
         --blocked[kFinger];
         ++blocked[kPalm];
       }
@@ -785,16 +928,26 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
        << blocked[kFinger]
        << " were blocked under a finger (a surface less than footprint.finger_clearance_m = "
        << fo.finger_clearance_m << " m below the tips at dbp_plus.min_grip_m = " << po.min_grip_m
-       << " m of grip), " << blocked[kPalm] << " under the palm, " << blocked[kOutside]
+       << " m of grip"
+       << (last_outline ? " or down to the object's outline, dbp_plus.grip_to_outline" : "")
+       << "), " << blocked[kPalm] << " under the palm, " << blocked[kOutside]
        << " had their centre outside the workspace, " << blocked[kTooWide]
        << " were wider than the opening or had no edge in the image, " << blocked[kNoObject]
        << " had no object (or one narrower than dbp_plus.min_extent_m) under the centre, "
-       << blocked[kAvoided] << " lay in one of the " << input.avoid.size()
-       << " places to avoid";
+       << blocked[kAvoided] << " lay in one of the " << input.avoid.size() << " places to avoid";
     if (blocked[kOblique] > 0) {
       os << ", " << blocked[kOblique]
          << " faced an object edge slanting from a pad by more than dbp_plus.max_edge_slant_deg = "
-         << po.max_edge_slant_deg << " degrees (dbp_plus.best_effort is off)";
+         << po.max_edge_slant_deg << " degrees";
+    }
+    if (blocked[kOffCentre] > 0) {
+      os << ", " << blocked[kOffCentre]
+         << " closed off the object's middle across the closing line by more than "
+            "dbp_plus.max_off_centre = "
+         << po.max_off_centre << " of its half extent";
+    }
+    if (!po.best_effort && blocked[kOblique] + blocked[kOffCentre] + shallow > 0) {
+      os << " (dbp_plus.best_effort is off)";
     }
     result.status = PlanStatus::kNoGrasp;
     result.message = os.str();
@@ -821,10 +974,16 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   result.message.clear();
   if (best_effort) {
     std::ostringstream os;
-    os << "best effort: on every clear candidate an object edge the pads face slants by more "
-          "than dbp_plus.max_edge_slant_deg = "
-       << po.max_edge_slant_deg << " degrees (" << oblique
-       << " candidates); the grasps score 1 more";
+    os << "best effort: no candidate passed the checks of a firm grasp (" << oblique
+       << " clear ones faced an object edge slanting by more than dbp_plus.max_edge_slant_deg = "
+       << po.max_edge_slant_deg << " degrees, " << off_centre
+       << " closed off the object's middle by more than dbp_plus.max_off_centre = "
+       << po.max_off_centre << " of its half extent";
+    if (!last_outline && po.grip_to_outline) {
+      os << ", and with neither check no candidate's tips could reach the object's outline, "
+            "dbp_plus.grip_to_outline, which was dropped too";
+    }
+    os << "); the grasps score 1 more";
     result.message = os.str();
   }
 }

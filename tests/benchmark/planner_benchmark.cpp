@@ -3,6 +3,9 @@
 // and how to measure it: docs/performance.md.
 #include <benchmark/benchmark.h>
 
+#include <map>
+#include <string>
+
 #include <opencv2/core.hpp>
 
 #include "clutter_frame.h"
@@ -78,13 +81,17 @@ void BM_PlanDbpPlus(benchmark::State& state, bool sim_options) {
     options.modifier.skip_too_wide = true;
   }
   size_t i = 0, grasps = 0;
+  // Each stage's mean wall time (PlanResult::timing_ms) as a counter, in ms.
+  std::map<std::string, double> stage_ms;
   for (auto _ : state) {
     const PlanResult r = Plan(frames[i++ % frames.size()], options);
     grasps += r.grasps.size();
+    for (const auto& [stage, ms] : r.timing_ms) stage_ms[stage] += ms;
     benchmark::DoNotOptimize(r.grasps.data());
   }
-  state.counters["grasps"] =
-      benchmark::Counter(static_cast<double>(grasps) / static_cast<double>(state.iterations()));
+  const double iterations = static_cast<double>(state.iterations());
+  state.counters["grasps"] = benchmark::Counter(static_cast<double>(grasps) / iterations);
+  for (const auto& [stage, ms] : stage_ms) state.counters[stage + "_ms"] = ms / iterations;
 }
 BENCHMARK_CAPTURE(BM_PlanDbpPlus, paper_options, false)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PlanDbpPlus, sim_options, true)->Unit(benchmark::kMillisecond);

@@ -941,8 +941,9 @@ TEST(DbpPlus, FailureMemorySkipsToTheNextGraspAndSaysWhenAllAreAvoided) {
 }
 
 TEST(DbpPlus, NoGraspSaysWhatBlockedTheCandidates) {
-  // A 120 mm block, wider than the stroke every way, and a 30 mm block walled in by two tall
-  // neighbours that leave no room for a finger.
+  // A 120 mm block, wider than the stroke every way, and a 30 mm block walled in by four tall
+  // neighbours that leave no room for a finger: each of them 100 mm long, wider than the stroke,
+  // and the two 30 mm wide ones between the others, whose fingers would land on them.
   cv::Mat depth = FlatDepth(kW, kH, 0.7f);
   AddMetricBox(depth, -0.1, 0.0, 0.12, 0.12, 0.6f);
   const PlanResult wide = Plan(Input(depth), PlusOptions());
@@ -950,10 +951,10 @@ TEST(DbpPlus, NoGraspSaysWhatBlockedTheCandidates) {
   EXPECT_NE(wide.message.find("wider than the opening"), std::string::npos) << wide.message;
   cv::Mat walled = FlatDepth(kW, kH, 0.7f);
   AddMetricBox(walled, 0.0, 0.0, 0.03, 0.03, 0.65f);
-  AddMetricBox(walled, 0.0, -0.04, 0.2, 0.05, 0.5f);
-  AddMetricBox(walled, 0.0, 0.04, 0.2, 0.05, 0.5f);
-  AddMetricBox(walled, -0.06, 0.0, 0.07, 0.03, 0.5f);
-  AddMetricBox(walled, 0.06, 0.0, 0.07, 0.03, 0.5f);
+  AddMetricBox(walled, 0.0, -0.065, 0.23, 0.1, 0.5f);
+  AddMetricBox(walled, 0.0, 0.065, 0.23, 0.1, 0.5f);
+  AddMetricBox(walled, -0.065, 0.0, 0.1, 0.03, 0.5f);
+  AddMetricBox(walled, 0.065, 0.0, 0.1, 0.03, 0.5f);
   PlannerOptions o = PlusOptions();
   o.filter.keep_fraction = 0.5;
   const PlanResult r = Plan(Input(walled), o);
@@ -1053,6 +1054,12 @@ TEST(DbpPlus, BadOptionsAreRefusedByName) {
     o.plus.max_edge_slant_deg = slant;
     m = Thrown([&] { Plan(in, o); });
     EXPECT_NE(m.find("dbp_plus.max_edge_slant_deg"), std::string::npos) << m;
+  }
+  for (const double off : {-0.1, 1.5, std::nan("")}) {
+    o = PlusOptions();
+    o.plus.max_off_centre = off;
+    m = Thrown([&] { Plan(in, o); });
+    EXPECT_NE(m.find("dbp_plus.max_off_centre"), std::string::npos) << m;
   }
 }
 
@@ -1171,6 +1178,112 @@ TEST(DbpPlus, OnlyObliqueCandidatesGiveABestEffortGraspOrNoGraspThatSaysSo) {
   EXPECT_EQ(Plan(Input(depth), o).grasps.front().score, normal.grasps.front().score);
 }
 
+TEST(ObjectAcross, ReadsHowFarTheObjectReachesOnEachSideOfTheLine) {
+  const double z = 0.6, px_per_m = kFx / z, drop = 0.03, max_px = 0.3 * px_per_m;
+  // 40 mm along the closing line (u), 150 mm across it (v), its middle 30 mm below the centre
+  // pixel's row: the line lies 30 mm off the middle, 45 mm from one end and 105 from the other.
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, 0.0, 0.03, 0.04, 0.15, static_cast<float>(z));
+  const ObstacleMap map = Map(depth);
+  const cv::Point2d centre(kCx, kCy);
+  const double tolerance = 1.5 / px_per_m;  // a pixel and a half
+  AcrossExtent e = ObjectAcross(map, centre, {1.0, 0.0}, z, drop, max_px);
+  EXPECT_TRUE(e.on_object);
+  EXPECT_FALSE(e.lo_open || e.hi_open);
+  // Across (-dir.y, dir.x) = +v: +y.
+  EXPECT_NEAR(e.lo_m, -0.045, tolerance);
+  EXPECT_NEAR(e.hi_m, 0.105, tolerance);
+  // Closing along v, the line runs along the box and the object lies 20 mm on either side.
+  e = ObjectAcross(map, centre, {0.0, 1.0}, z, drop, max_px);
+  EXPECT_NEAR(e.lo_m, -0.02, tolerance);
+  EXPECT_NEAR(e.hi_m, 0.02, tolerance);
+  // A walk that runs out of pixels still on the object is open on that side.
+  e = ObjectAcross(map, centre, {1.0, 0.0}, z, drop, 0.05 * px_per_m);
+  EXPECT_FALSE(e.lo_open);
+  EXPECT_TRUE(e.hi_open);
+  EXPECT_NEAR(e.hi_m, 0.05, tolerance);
+  // Off the object (on the floor, 100 mm below its top): nothing is read.
+  e = ObjectAcross(map, {U(0.1, z), kCy}, {1.0, 0.0}, z, drop, max_px);
+  EXPECT_FALSE(e.on_object);
+  EXPECT_EQ(e.lo_m, 0.0);
+  EXPECT_EQ(e.hi_m, 0.0);
+  EXPECT_NE(Thrown([&] {
+              ObjectAcross(map, centre, {1.0, 1.0}, z, drop, max_px);
+            }).find("unit direction"),
+            std::string::npos);
+  EXPECT_NE(Thrown([&] {
+              ObjectAcross(map, centre, {1.0, 0.0}, z, -1.0, max_px);
+            }).find("drop -1"),
+            std::string::npos);
+  EXPECT_NE(Thrown([&] {
+              ObjectAcross(map, {std::nan(""), kCy}, {1.0, 0.0}, z, drop, max_px);
+            }).find("centre (nan"),
+            std::string::npos);
+}
+
+// A 30 x 200 mm bar: its flat top's first cell (the top the candidates start from) lies at one
+// end, and a grasp there would let the bar turn about the closing line. DBP+ closes across the
+// bar near its middle.
+TEST(DbpPlus, ClosesALongBarNearItsMiddle) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, 0.02, -0.01, 0.03, 0.2, 0.6f);
+  const PlannerOptions o = PlusOptions();
+  const PlanResult r = Plan(Input(depth), o);
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+  const Grasp& g = r.grasps.front();
+  EXPECT_EQ(r.message, "");
+  EXPECT_LT(g.score, 1.0);  // a firm grasp, not a best-effort one
+  EXPECT_NEAR(g.p_CG.x(), 0.02, 0.004);
+  // Within max_off_centre (half) of the half length (100 mm) of the middle.
+  EXPECT_NEAR(g.p_CG.y(), -0.01, 0.05);
+  EXPECT_LT(std::min(g.angle_deg, 180.0 - g.angle_deg), 20.0) << g.angle_deg;
+}
+
+// A can of 35 mm radius lying along u, its top at 0.60 m, between two wide blocks 33 mm below its
+// top. The run across it with a 30 mm drop ends about 30 mm below the top (its outline): tips that
+// reach it need the surface under the fingers deeper than 0.635 m, and the blocks stand at 0.633.
+// Tips at 0.628 (the blocks less the clearance) would meet the can above its widest part.
+TEST(DbpPlus, TipsReachTheOutlineOfALyingCanOrTheGraspIsABestEffortOne) {
+  const double r = 0.035, axis = 0.635, top = axis - r;
+  const auto scene = [&](bool blocks) {
+    cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+    const int u0 = static_cast<int>(U(-0.05, top)), u1 = static_cast<int>(U(0.05, top));
+    test::AddLyingCylinder(depth, u0, u1, kCy, axis, r, kFx);
+    if (blocks) {
+      AddMetricBox(depth, 0.0, -0.1, 0.12, 0.12, 0.633f);
+      AddMetricBox(depth, 0.0, 0.1, 0.12, 0.12, 0.633f);
+    }
+    return Input(depth);
+  };
+  PlannerOptions o = PlusOptions();
+  o.plus.max_clusters = 1;
+  // Free around it: the tips go past the outline.
+  const PlanResult free = Plan(scene(false), o);
+  ASSERT_EQ(free.status, PlanStatus::kOk) << free.message;
+  EXPECT_GT(free.grasps.front().reach_depth_m, top + 0.028);
+  EXPECT_EQ(free.message, "");
+  // Between the blocks no tips reach the outline: a best-effort grasp that says why.
+  const PlanResult effort = Plan(scene(true), o);
+  ASSERT_EQ(effort.status, PlanStatus::kOk) << effort.message;
+  EXPECT_NE(effort.message.find("best effort"), std::string::npos) << effort.message;
+  EXPECT_NE(effort.message.find("dbp_plus.grip_to_outline"), std::string::npos) << effort.message;
+  EXPECT_GE(effort.grasps.front().score, 1.0);
+  EXPECT_LE(effort.grasps.front().reach_depth_m, 0.633 - o.footprint.finger_clearance_m + 1e-6);
+  // Without the rule it is an ordinary grasp at the same depth.
+  o.plus.grip_to_outline = false;
+  const PlanResult plain = Plan(scene(true), o);
+  ASSERT_EQ(plain.status, PlanStatus::kOk) << plain.message;
+  EXPECT_EQ(plain.message, "");
+  EXPECT_LT(plain.grasps.front().score, 1.0);
+  EXPECT_LE(plain.grasps.front().reach_depth_m, 0.633 - o.footprint.finger_clearance_m + 1e-6);
+  // Without best effort, no_grasp that names the rule.
+  o.plus.grip_to_outline = true;
+  o.plus.best_effort = false;
+  const PlanResult none = Plan(scene(true), o);
+  ASSERT_EQ(none.status, PlanStatus::kNoGrasp);
+  EXPECT_NE(none.message.find("dbp_plus.grip_to_outline"), std::string::npos) << none.message;
+}
+
 TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   PlannerOptions o;
   o.method = Method::kDbpPlus;
@@ -1188,6 +1301,8 @@ TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   o.plus.grip_weight = 1.5;
   o.plus.cost_cap = 3.0;
   o.plus.max_edge_slant_deg = 45.0;
+  o.plus.max_off_centre = 0.7;
+  o.plus.grip_to_outline = false;
   o.plus.best_effort = false;
   const PlannerOptions back = ParsePlannerConfig(ToYaml(o), "round-trip");
   EXPECT_EQ(back.method, Method::kDbpPlus);
@@ -1205,6 +1320,8 @@ TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   EXPECT_EQ(back.plus.grip_weight, 1.5);
   EXPECT_EQ(back.plus.cost_cap, 3.0);
   EXPECT_EQ(back.plus.max_edge_slant_deg, 45.0);
+  EXPECT_EQ(back.plus.max_off_centre, 0.7);
+  EXPECT_FALSE(back.plus.grip_to_outline);
   EXPECT_FALSE(back.plus.best_effort);
   EXPECT_EQ(ParsePlannerConfig("method: dbp+\n", "t").method, Method::kDbpPlus);
   std::string m = Thrown([] { ParsePlannerConfig("footprint: {palm_width_m: abc}\n", "t.yaml"); });

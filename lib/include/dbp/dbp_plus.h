@@ -51,6 +51,12 @@ struct DbpPlusOptions {
   /// The finger tips must reach at least this far below the object's top [m], in (0, 1]. Default
   /// 0.015 m: our choice; a pad that holds less of the object lets it slip.
   double min_grip_m = 0.015;
+  /// The finger tips must also reach the object's outline along the closing line: the deeper of
+  /// the two last object pixels of the candidate's run (at most the run's drop, 2 edge_drop_m,
+  /// below its top). Default true: above it, the pads of a rounded object (a lying can, a ball)
+  /// meet a surface that faces upwards, outside their friction cone; docs/results.md ("DBP+
+  /// against its targets") measures it. A box's outline lies at its top, and nothing changes.
+  bool grip_to_outline = true;
   /// Groups examined (a cluster with its centroid and tops, or a scene top), closest to the camera
   /// first, until this many have a clear grasp, >= 1. Default 6: our choice, for speed (the
   /// ranking prefers high objects anyway).
@@ -73,7 +79,17 @@ struct DbpPlusOptions {
   /// 26.6 degrees), such as the side of a tilted bottle closed along its axis or the end of one
   /// closed obliquely; docs/results.md ("DBP+ against its targets") measures it.
   double max_edge_slant_deg = 30.0;
-  /// When no clear candidate passes the edge check, take the best clear one anyway: a best-effort
+  /// The closing line near the object's middle across it: a candidate whose closing line lies
+  /// farther from the middle of the object's extent across it (ObjectAcross, from the point the
+  /// pads close about) than this fraction of the half extent, and farther than half the pad
+  /// width (FootprintOptions::finger_width_m), is taken only as a best-effort grasp (below), in
+  /// [0, 1]; 1 turns the check off. Default 0.5: the pads close within the middle half of the
+  /// object. Held near its end, a long object (a lying can) turns about the closing line under
+  /// its own weight and slips, and the pads of a closing line near a box's or a can's end meet
+  /// its rim; docs/results.md ("DBP+ against its targets") measures it.
+  double max_off_centre = 0.5;
+  /// When no clear candidate passes the edge and the off-centre checks, take the best clear one
+  /// anyway: a best-effort
   /// grasp, its score 1 higher and the plan's message saying so. Off: such a frame gets no_grasp,
   /// its message counting the oblique candidates. Default true: a bin is cleared further, at a
   /// lower success rate per attempt (docs/results.md, "DBP+ against its targets": cosmetics DR
@@ -113,6 +129,28 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
 /// as 0. A symmetric bend (a disc's outline, a V) fits as 0. Throws std::invalid_argument for a
 /// centre or direction not finite, a direction not of unit length, or a drop, pad width,
 /// px_per_m or max_px not finite and > 0.
+/// The object across a closing line (ObjectAcross): the signed lateral distances from the
+/// closing line to the last object pixel on each side [m], lo_m <= 0 <= hi_m; a side marked open
+/// ran to max_px or the image's border still on the object.
+struct AcrossExtent {
+  double lo_m = 0.0;
+  double hi_m = 0.0;
+  bool lo_open = false;
+  bool hi_open = false;
+  /// Whether the centre itself lies on the object (else both distances are 0).
+  bool on_object = false;
+};
+
+/// How far the object reaches on each side of a closing line through `centre_px` along the unit
+/// image direction `dir`, over an object whose top lies at `top_m`: from the centre along the
+/// image direction perpendicular to `dir`, both ways in half-pixel steps (at most max_px), the
+/// last pixel with a reading (ObstacleMap::known) no more than drop_m below top_m. Each distance
+/// is the pixel's lateral position at its own depth less the centre's at top_m, along the
+/// perpendicular. Throws std::invalid_argument for a centre or direction not finite, a direction
+/// not of unit length, a top not finite, or a drop or max_px not finite and > 0.
+AcrossExtent ObjectAcross(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir,
+                          double top_m, double drop_m, double max_px);
+
 double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir, double top_m,
                     double drop_m, double pad_width_m, double px_per_m, double max_px);
 
