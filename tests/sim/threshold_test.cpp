@@ -9,8 +9,12 @@
 //                   down to a whole per cent, and at least 1 % (so that no success at all fails);
 //   DR threshold  = the full sweep's DR minus two standard errors of a mean over the case's
 //                   seeds, 2 * S / sqrt(seeds), with S the standard deviation of the 40 rounds' DRs
-//                   in the full sweep, rounded down to 0.1 %, and at least 0.1 % (so that no
-//                   object removed at all fails).
+//                   in the full sweep, and minus half a step of the measured DR (a continuity
+//                   correction: over the seeds it moves in steps of one object, 1 / (seeds *
+//                   objects per round)), rounded down to 0.1 %, and at least 0.1 % (so that no
+//                   object removed at all fails). Without the correction a scenario whose rounds
+//                   nearly all clear the same share (the table's, S about 0.03) would fail on a
+//                   single object fewer.
 // Every case runs as many seeds as give about 40 attempts at the full sweep's attempts per round,
 // then more, one at a time, until it has 40 attempts (at most 16 seeds).
 // The seeds are not among the full sweep's 1-40, so the gate checks the planners on scenes the
@@ -24,6 +28,7 @@
 #include <vector>
 
 #include "dbp/sim/experiment.h"
+#include "dbp/sim/scenario.h"
 
 namespace dbp::sim {
 namespace {
@@ -45,8 +50,14 @@ struct Case {
     return std::max(0.01, std::floor(100.0 * (full_gsr_low - margin)) / 100.0);
   }
   double MinDr() const {
-    const double margin = 2.0 * full_dr_sd / std::sqrt(static_cast<double>(Seeds()));
+    const double seeds = static_cast<double>(Seeds());
+    const double margin = 2.0 * full_dr_sd / std::sqrt(seeds) + 0.5 / (seeds * ObjectsPerRound());
     return std::max(0.001, std::floor(1000.0 * (full_dr - margin)) / 1000.0);
+  }
+  int ObjectsPerRound() const {
+    int n = 0;
+    for (const auto& entry : LoadScenario(scenario).objects) n += entry.count;
+    return std::max(n, 1);
   }
   uint64_t Seeds() const {
     return static_cast<uint64_t>(std::clamp(std::ceil(40.0 / full_attempts_per_round), 2.0, 12.0));
@@ -84,25 +95,25 @@ const std::vector<Case>& Cases() {
       // scenario, method, full sweep: GSR 95 % interval's lower end, DR, its per-round SD,
       // attempts per round
       {"table-20", "dbp", 0.843, 0.721, 0.188, 16.6},      // 577 / 663 = 87.0 % (84.3-89.4 %)
-      {"table-20", "dbp+", 0.949, 0.889, 0.090, 18.4},     // 711 / 737 = 96.5 % (94.9-97.6 %)
+      {"table-20", "dbp+", 0.958, 0.889, 0.089, 18.3},     // 711 / 731 = 97.3 % (95.8-98.2 %)
       {"table-20", "pca", 0.931, 0.949, 0.160, 20.0},      // 759 / 800 = 94.9 % (93.1-96.2 %)
       {"table-20", "random", 0.597, 0.468, 0.273, 14.7},   // 374 / 587 = 63.7 % (59.7-67.5 %)
       {"table-20", "oracle", 0.956, 0.998, 0.011, 20.6},   // 798 / 823 = 97.0 % (95.6-97.9 %)
       {"bin-45", "dbp", 0.344, 0.062, 0.059, 7.0},         // 112 / 280 = 40.0 % (34.4-45.8 %)
-      {"bin-45", "dbp+", 0.711, 0.296, 0.165, 17.7},       // 528 / 709 = 74.5 % (71.1-77.5 %)
+      {"bin-45", "dbp+", 0.815, 0.376, 0.149, 20.0},       // 674 / 801 = 84.1 % (81.5-86.5 %)
       {"bin-45", "pca", 0.388, 0.072, 0.062, 7.2},         // 128 / 288 = 44.4 % (38.8-50.2 %)
       {"bin-45", "random", 0.234, 0.032, 0.039, 4.8},      // 57 / 194 = 29.4 % (23.4-36.1 %)
       {"bin-45", "oracle", 0.901, 0.585, 0.159, 28.6},     // 1049 / 1142 = 91.9 % (90.1-93.3 %)
       {"cosmetics", "dbp", 0.254, 0.033, 0.035, 6.3},      // 78 / 254 = 30.7 % (25.4-36.6 %)
-      {"cosmetics", "dbp+", 0.772, 0.166, 0.067, 12.3},    // 399 / 493 = 80.9 % (77.2-84.2 %)
+      {"cosmetics", "dbp+", 0.770, 0.178, 0.069, 13.3},    // 428 / 531 = 80.6 % (77.0-83.7 %)
       {"cosmetics", "pca", 0.316, 0.054, 0.040, 8.8},      // 128 / 351 = 36.5 % (31.6-41.6 %)
       {"cosmetics", "random", 0.297, 0.046, 0.040, 7.9},   // 110 / 317 = 34.7 % (29.7-40.1 %)
       {"cosmetics", "oracle", 0.857, 0.361, 0.095, 24.6},  // 865 / 984 = 87.9 % (85.7-89.8 %)
       // DBP+ with the D435-like sensor ("With a noisy sensor"): guards its reading of pixels
       // without a reading, on which its pile rounds used to end after 4-5 attempts.
-      {"table-20", "dbp+", 0.914, 0.887, 0.061, 19.0, kD435},   // 710 / 760 = 93.4 % (91.4-95.0 %)
-      {"bin-45", "dbp+", 0.696, 0.267, 0.166, 16.3, kD435},     // 477 / 652 = 73.2 % (69.6-76.4 %)
-      {"cosmetics", "dbp+", 0.717, 0.166, 0.080, 13.2, kD435},  // 399 / 528 = 75.6 % (71.7-79.0 %)
+      {"table-20", "dbp+", 0.938, 0.900, 0.028, 18.9, kD435},   // 720 / 754 = 95.5 % (93.8-96.8 %)
+      {"bin-45", "dbp+", 0.753, 0.303, 0.144, 17.3, kD435},     // 543 / 692 = 78.5 % (75.3-81.4 %)
+      {"cosmetics", "dbp+", 0.766, 0.170, 0.065, 12.7, kD435},  // 407 / 507 = 80.3 % (76.6-83.5 %)
   };
   return cases;
 }
