@@ -660,18 +660,19 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const bool check_centre = po.max_off_centre < 1.0;
   // The candidates the fingers blocked, for the counts of a frame where none clears.
   thread_local std::vector<Blocking> finger_blocked;
-  // The candidates of every group, in two passes: the first (strict) takes only candidates whose
-  // object edges face the pads (EdgeSlantDeg within max_edge_slant_deg) and whose closing line
-  // lies near the object's middle across it (ObjectAcross, max_off_centre); when it finds none
-  // and best_effort is on, the second takes every clear candidate, and its grasps are best-effort
-  // ones.
+  // The candidates of every group, in up to three passes: the first (strict) takes only
+  // candidates whose object edges face the pads (EdgeSlantDeg within max_edge_slant_deg), whose
+  // closing line lies near the object's middle across it (ObjectAcross, max_off_centre) and whose
+  // tips reach the object's outline (grip_to_outline); when it finds none and best_effort is on,
+  // the second drops the edge and middle checks, and the third, when that finds none either, the
+  // outline too. Their grasps are best-effort ones.
   const std::size_t candidates_before = diag.candidates.size();
   const double half_pad = 0.5 * fo.finger_width_m;
   // How far across a closing line the object is read: longer than any object a bin holds.
   constexpr double kMaxAcrossM = 0.3;
   // How far the closing line lies off the object's middle across it [m], signed (towards hi),
   // or 0 when within max_off_centre of the half extent or half a pad of it.
-  const auto OffCentreM = [&](const AcrossExtent& ax) {
+  const auto off_middle_m = [&](const AcrossExtent& ax) {
     const double mid = 0.5 * (ax.lo_m + ax.hi_m), half = 0.5 * (ax.hi_m - ax.lo_m);
     return std::abs(mid) > std::max(po.max_off_centre * half, half_pad) ? mid : 0.0;
   };
@@ -759,8 +760,8 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
             o.grip_m = outline ? std::max(po.min_grip_m, run.outline_m - top) : po.min_grip_m;
             deeper += o.grip_m > po.min_grip_m;
             if (oi == 0 && strict && check_centre) {
-              const double mid =
-                  OffCentreM(ObjectAcross(map, o.c_px, dir, top, o.drop_m, kMaxAcrossM * px_per_m));
+              const double mid = off_middle_m(
+                  ObjectAcross(map, o.c_px, dir, top, o.drop_m, kMaxAcrossM * px_per_m));
               if (mid != 0.0) {
                 centred = true;
                 centred_px = mid * fx / top;
@@ -828,7 +829,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
           continue;
         }
         if (strict && check_centre &&
-            OffCentreM(ObjectAcross(map, o.c_px, o.dir, top, o.drop_m, kMaxAcrossM * px_per_m)) !=
+            off_middle_m(ObjectAcross(map, o.c_px, o.dir, top, o.drop_m, kMaxAcrossM * px_per_m)) !=
                 0.0) {
           ++blocked[kOffCentre];
           continue;
