@@ -676,7 +676,8 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
     const double mid = 0.5 * (ax.lo_m + ax.hi_m), half = 0.5 * (ax.hi_m - ax.lo_m);
     return std::abs(mid) > std::max(po.max_off_centre * half, half_pad) ? mid : 0.0;
   };
-  // Walked candidates of the first pass whose tips must reach deeper than min_grip_m.
+  // Walked candidates whose tips must reach deeper than min_grip_m (every pass counts; the first
+  // pass's count is taken below).
   int deeper = 0;
   const auto select = [&](bool strict, bool outline) {
     finger_blocked.clear();
@@ -893,19 +894,18 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   const int shallow = deeper;
   // Best effort: the second pass without the edge and middle checks, the third without the
   // outline too.
-  int pass = 1;
+  bool best_effort = false;
   bool last_outline = po.grip_to_outline;
   const auto again = [&](bool outline) {
     last_outline = outline;
     std::fill(std::begin(blocked), std::end(blocked), 0);
     num_candidates = clusters_with_grasp = clusters_examined = 0;
     diag.candidates.resize(candidates_before);
-    ++pass;
+    best_effort = true;
     select(false, outline);
   };
   if (chosen.empty() && po.best_effort && oblique + off_centre > 0) again(po.grip_to_outline);
   if (chosen.empty() && po.best_effort && shallow > 0) again(false);
-  const bool best_effort = pass > 1;
   std::sort(chosen.begin(), chosen.end(),
             [](const Option& a, const Option& b) { return Before(a, b, &Option::score); });
   result.timing_ms["footprint"] = MsSince(t);
