@@ -7,6 +7,7 @@ find_package(embree 3 REQUIRED)
 
 add_library(dbpsim
   src/world.cpp
+  src/separation_cache.cpp
   src/catalogue.cpp
   src/mesh.cpp
   src/scenario.cpp

@@ -335,13 +335,18 @@ void ReadSettle(const Reader& r, const YAML::Node& n, SettleOptions* s) {
 }
 
 void ReadPhysics(const Reader& r, const YAML::Node& n, PhysicsOptions* p) {
-  r.Map(n, "physics", {"time_step_s", "solver_iterations", "gravity_z_mps2", "margin_m"});
+  r.Map(n, "physics",
+        {"time_step_s", "solver_iterations", "gravity_z_mps2", "margin_m", "separation_cache"});
   if (n["time_step_s"]) p->time_step_s = r.Double(n["time_step_s"], "physics.time_step_s");
   if (n["solver_iterations"]) {
     p->solver_iterations = r.Int(n["solver_iterations"], "physics.solver_iterations");
   }
   if (n["gravity_z_mps2"]) p->gravity_z_mps2 = r.Double(n["gravity_z_mps2"], "physics.gravity_z_mps2");
   if (n["margin_m"]) p->margin_m = r.Double(n["margin_m"], "physics.margin_m");
+  if (n["separation_cache"]) {
+    p->separation_cache = r.Choice<bool>(n["separation_cache"], "physics.separation_cache",
+                                         {{"true", true}, {"false", false}});
+  }
   r.Validated([p] { p->Validate(); });
 }
 

@@ -13,6 +13,7 @@
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
 
 #include "dbp/check.h"
+#include "separation_cache.h"
 
 static_assert(sizeof(btScalar) == 8, "dbp::sim needs double-precision Bullet (bullet-float64)");
 
@@ -468,6 +469,7 @@ struct World::Impl {
   std::unique_ptr<btCompoundShape> container_shape;
   std::vector<std::unique_ptr<ObjectShape>> shapes;
 
+  std::unique_ptr<internal::SeparationCache> separation;  // outlives the dispatcher
   std::unique_ptr<btDefaultCollisionConfiguration> config;
   std::unique_ptr<btCollisionDispatcher> dispatcher;
   std::unique_ptr<btDbvtBroadphase> broadphase;
@@ -489,6 +491,10 @@ struct World::Impl {
   void CreateDynamicsWorld() {
     config = std::make_unique<btDefaultCollisionConfiguration>();
     dispatcher = std::make_unique<btCollisionDispatcher>(config.get());
+    if (scene.physics.separation_cache) {
+      separation = std::make_unique<internal::SeparationCache>();
+      separation->Register(*config, *dispatcher);
+    }
     broadphase = std::make_unique<btDbvtBroadphase>();
     solver = std::make_unique<btMultiBodyConstraintSolver>();
     dynamics = std::make_unique<btMultiBodyDynamicsWorld>(dispatcher.get(), broadphase.get(),
@@ -515,6 +521,7 @@ struct World::Impl {
     broadphase.reset();
     dispatcher.reset();
     config.reset();
+    separation.reset();
   }
 
   void AddBody(int id, const Eigen::Isometry3d& X_WO, const Eigen::Vector3d& v,

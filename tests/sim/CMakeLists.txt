@@ -1,6 +1,8 @@
 # Simulation tests. Each links the sim library; fixtures come from tests/fixture.h.
 dbp_add_test(sim_precision_test precision_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_world_test world_test.cpp LIBS dbp::sim)
+dbp_add_test(sim_separation_cache_test separation_cache_test.cpp LIBS dbp::sim)
+target_include_directories(sim_separation_cache_test PRIVATE ${PROJECT_SOURCE_DIR}/sim/src)
 dbp_add_test(sim_scenario_test scenario_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_mesh_test mesh_test.cpp LIBS dbp::sim)
 dbp_add_test(sim_camera_test camera_test.cpp LIBS dbp::sim)

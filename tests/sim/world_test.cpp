@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "fixture.h"
+#include "poses.h"
 
 namespace dbp::sim {
 namespace {
@@ -298,19 +299,8 @@ TEST(WorldTest, LayerModeSpreadsObjectsOnATable) {
   }
 }
 
-// Every present object's pose, as raw bytes.
-std::vector<Eigen::Isometry3d> Poses(const World& world) {
-  std::vector<Eigen::Isometry3d> out;
-  for (int id = 1; id <= world.object_count(); ++id) out.push_back(world.ObjectPose(id));
-  return out;
-}
-bool SameBits(const std::vector<Eigen::Isometry3d>& a, const std::vector<Eigen::Isometry3d>& b) {
-  if (a.size() != b.size()) return false;
-  for (size_t i = 0; i < a.size(); ++i) {
-    if (std::memcmp(a[i].data(), b[i].data(), sizeof(double) * 16) != 0) return false;
-  }
-  return true;
-}
+using dbp::test::Poses;
+using dbp::test::SameBits;
 
 TEST(WorldTest, SameSeedGivesBitIdenticalPosesAndDifferentSeedsDiffer) {
   const Scene scene = SmallBin({"tomato_soup_can", "sugar_box", "apple", "gelatin_box", "plum",

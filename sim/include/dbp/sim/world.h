@@ -75,6 +75,10 @@ struct PhysicsOptions {
   /// Collision margin of boxes, cylinders and hulls [m], in [0, 0.01]. Default 1 mm: Bullet's
   /// default 4 cm would swallow thin walls.
   double margin_m = 0.001;
+  /// Skip a convex pair's GJK while the axis that last showed it apart still shows it farther
+  /// apart than a contact can be (docs/sim.md, "The separation cache"). The contacts are the same
+  /// to the bit either way; off only to measure it. Default true.
+  bool separation_cache = true;
 
   /// Throws std::invalid_argument naming the field ("physics.<field>") and the bad value.
   void Validate() const;

@@ -1,0 +1,188 @@
+#include "separation_cache.h"
+
+#include <new>
+#include <vector>
+
+#include <BulletCollision/BroadphaseCollision/btBroadphaseProxy.h>
+#include <BulletCollision/CollisionDispatch/btActivatingCollisionAlgorithm.h>
+#include <BulletCollision/CollisionDispatch/btCollisionConfiguration.h>
+#include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
+#include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <BulletCollision/CollisionDispatch/btConvexConvexAlgorithm.h>
+#include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+#include <BulletCollision/CollisionShapes/btConvexShape.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkEpaPenetrationDepthSolver.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkPairDetector.h>
+#include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
+#include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
+
+namespace dbp::sim::internal {
+namespace {
+
+// Bullet's own defaults for btConvexConvexAlgorithm in btDefaultCollisionConfiguration.
+constexpr int kPerturbationIterations = 0;
+constexpr int kPerturbationThreshold = 3;
+// Below Bullet's rounding of a distance of a few centimetres by many orders, above ours.
+constexpr btScalar kSafety = 1e-9;
+
+// Lower bound on the distance between the cores of a and b: the gap between a's lowest and b's
+// highest point along the unit axis n (pointing from b towards a, as GJK's axis does).
+btScalar Gap(const btConvexShape* a, const btTransform& Xa, const btConvexShape* b,
+             const btTransform& Xb, const btVector3& n) {
+  const btVector3 pa = Xa(a->localGetSupportVertexWithoutMarginNonVirtual(-n * Xa.getBasis()));
+  const btVector3 pb = Xb(b->localGetSupportVertexWithoutMarginNonVirtual(n * Xb.getBasis()));
+  return (pa - pb).dot(n);
+}
+
+struct NoPoints : btDiscreteCollisionDetectorInterface::Result {
+  void setShapeIdentifiersA(int, int) override {}
+  void setShapeIdentifiersB(int, int) override {}
+  void addContactPoint(const btVector3&, const btVector3&, btScalar) override {}
+};
+
+class Algorithm : public btActivatingCollisionAlgorithm {
+ public:
+  Algorithm(const btCollisionAlgorithmConstructionInfo& ci, const btCollisionObjectWrapper* a,
+            const btCollisionObjectWrapper* b, btConvexPenetrationDepthSolver* pd,
+            SeparationCounts* counts)
+      : btActivatingCollisionAlgorithm(ci, a, b),
+        manifold_(ci.m_manifold),
+        pd_(pd),
+        counts_(counts) {}
+
+  ~Algorithm() override {
+    if (bullet_) {
+      bullet_->~btConvexConvexAlgorithm();
+      m_dispatcher->freeCollisionAlgorithm(bullet_);
+    }
+    if (own_manifold_ && manifold_) m_dispatcher->releaseManifold(manifold_);
+  }
+
+  void processCollision(const btCollisionObjectWrapper* a, const btCollisionObjectWrapper* b,
+                        const btDispatcherInfo& info, btManifoldResult* out) override {
+    ++counts_->calls;
+    // As btConvexConvexAlgorithm: the manifold is made at the first call, in the same order.
+    if (!manifold_) {
+      manifold_ = m_dispatcher->getNewManifold(a->getCollisionObject(), b->getCollisionObject());
+      own_manifold_ = true;
+    }
+    out->setPersistentManifold(manifold_);
+    if (manifold_->getNumContacts() == 0) {
+      const auto* sa = static_cast<const btConvexShape*>(a->getCollisionShape());
+      const auto* sb = static_cast<const btConvexShape*>(b->getCollisionShape());
+      const btTransform& Xa = a->getWorldTransform();
+      const btTransform& Xb = b->getWorldTransform();
+      const btScalar margins = sa->getMarginNonVirtual() + sb->getMarginNonVirtual();
+      // A point is kept only at a distance (cores' distance less the margins) at most this.
+      const btScalar limit = margins + manifold_->getContactBreakingThreshold() +
+                             out->m_closestPointDistanceThreshold + kSafety;
+      if (has_axis_ && Gap(sa, Xa, sb, Xb, axis_) > limit) {
+        ++counts_->cached_apart;
+        return;  // nothing to add, and an empty manifold has nothing to refresh
+      }
+      // GJK, stopped (as Bullet's is) as soon as an axis shows the cores farther apart than the
+      // limit; no penetration solver, since a pair that close goes to Bullet below.
+      btVoronoiSimplexSolver simplex;
+      btGjkPairDetector gjk(sa, sb, &simplex, nullptr);
+      if (has_axis_) gjk.setCachedSeparatingAxis(axis_);
+      btGjkPairDetector::ClosestPointInput input;
+      input.m_transformA = Xa;
+      input.m_transformB = Xb;
+      input.m_maximumDistanceSquared = limit * limit;
+      NoPoints none;
+      gjk.getClosestPoints(input, none, nullptr);
+      btVector3 v = gjk.getCachedSeparatingAxis();
+      const btScalar l2 = v.length2();
+      if (l2 > SIMD_EPSILON * SIMD_EPSILON) {
+        v /= btSqrt(l2);
+        if (Gap(sa, Xa, sb, Xb, v) > limit) {
+          axis_ = v;
+          has_axis_ = true;
+          ++counts_->found_apart;
+          return;
+        }
+      }
+      has_axis_ = false;
+    }
+    ++counts_->bullet;
+    Bullet()->processCollision(a, b, info, out);
+    if (own_manifold_) out->refreshContactPoints();
+  }
+
+  btScalar calculateTimeOfImpact(btCollisionObject* a, btCollisionObject* b,
+                                 const btDispatcherInfo& info, btManifoldResult* out) override {
+    return Bullet()->calculateTimeOfImpact(a, b, info, out);
+  }
+
+  void getAllContactManifolds(btManifoldArray& manifolds) override {
+    if (manifold_ && own_manifold_) manifolds.push_back(manifold_);
+  }
+
+ private:
+  // Bullet's algorithm on this pair's manifold (it neither owns nor refreshes it; see above).
+  btConvexConvexAlgorithm* Bullet() {
+    if (!bullet_) {
+      btCollisionAlgorithmConstructionInfo ci(m_dispatcher, 1);
+      ci.m_manifold = manifold_;
+      void* mem = m_dispatcher->allocateCollisionAlgorithm(sizeof(btConvexConvexAlgorithm));
+      bullet_ = new (mem) btConvexConvexAlgorithm(manifold_, ci, nullptr, nullptr, pd_,
+                                                  kPerturbationIterations, kPerturbationThreshold);
+    }
+    return bullet_;
+  }
+
+  btPersistentManifold* manifold_ = nullptr;
+  bool own_manifold_ = false;
+  bool has_axis_ = false;
+  btVector3 axis_{0, 0, 1};
+  btConvexPenetrationDepthSolver* pd_;
+  btConvexConvexAlgorithm* bullet_ = nullptr;
+  SeparationCounts* counts_;
+};
+
+// The dispatcher's pool hands out blocks of at least this size without checking.
+static_assert(sizeof(Algorithm) <= sizeof(btConvexConvexAlgorithm),
+              "the algorithm must fit the dispatcher's pool blocks");
+
+struct CreateFunc : btCollisionAlgorithmCreateFunc {
+  CreateFunc(btConvexPenetrationDepthSolver* pd, SeparationCounts* counts)
+      : pd(pd), counts(counts) {}
+  btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
+                                                 const btCollisionObjectWrapper* a,
+                                                 const btCollisionObjectWrapper* b) override {
+    void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(Algorithm));
+    return new (mem) Algorithm(ci, a, b, pd, counts);
+  }
+  btConvexPenetrationDepthSolver* pd;
+  SeparationCounts* counts;
+};
+
+}  // namespace
+
+struct SeparationCache::Impl {
+  // Bullet's default configuration uses the EPA solver for convex-convex penetration.
+  btGjkEpaPenetrationDepthSolver pd;
+  SeparationCounts counts;
+  CreateFunc create{&pd, &counts};
+};
+
+SeparationCache::SeparationCache() : impl_(std::make_unique<Impl>()) {}
+SeparationCache::~SeparationCache() = default;
+
+void SeparationCache::Register(btCollisionConfiguration& config,
+                               btCollisionDispatcher& dispatcher) {
+  const btCollisionAlgorithmCreateFunc* convex_convex = config.getCollisionAlgorithmCreateFunc(
+      CONVEX_HULL_SHAPE_PROXYTYPE, CONVEX_HULL_SHAPE_PROXYTYPE);
+  const int types[] = {BOX_SHAPE_PROXYTYPE, CYLINDER_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE,
+                       CONVEX_HULL_SHAPE_PROXYTYPE};
+  for (int i : types) {
+    for (int j : types) {
+      if (config.getCollisionAlgorithmCreateFunc(i, j) != convex_convex) continue;
+      dispatcher.registerCollisionCreateFunc(i, j, &impl_->create);
+    }
+  }
+}
+
+const SeparationCounts& SeparationCache::counts() const { return impl_->counts; }
+
+}  // namespace dbp::sim::internal
