@@ -189,38 +189,40 @@ class ConfigReader {
         });
   }
   void ReadDbpPlus(const YAML::Node& node, const std::string& prefix, DbpPlusOptions& o) const {
-    ForEach(
-        node, prefix,
-        {"top_radius_m", "max_tops", "max_scene_tops", "offset_m", "edge_drop_m", "min_extent_m",
-         "min_grip_m", "max_clusters", "max_evaluated", "grip_weight", "cost_weight_m", "cost_cap",
-         "max_edge_slant_deg", "max_off_centre", "best_effort", "grip_to_outline"},
-        [&](const std::string& name, const YAML::Node& v, const std::string& path) {
-          if (name == "max_tops") {
-            o.max_tops = Integer(v, path);
-          } else if (name == "max_scene_tops") {
-            o.max_scene_tops = Integer(v, path);
-          } else if (name == "max_clusters") {
-            o.max_clusters = Integer(v, path);
-          } else if (name == "max_evaluated") {
-            o.max_evaluated = Integer(v, path);
-          } else if (name == "best_effort") {
-            o.best_effort = Bool(v, path);
-          } else if (name == "grip_to_outline") {
-            o.grip_to_outline = Bool(v, path);
-          } else {
-            const double x = Number(v, path);
-            if (name == "top_radius_m") o.top_radius_m = x;
-            if (name == "offset_m") o.offset_m = x;
-            if (name == "edge_drop_m") o.edge_drop_m = x;
-            if (name == "min_extent_m") o.min_extent_m = x;
-            if (name == "min_grip_m") o.min_grip_m = x;
-            if (name == "grip_weight") o.grip_weight = x;
-            if (name == "cost_weight_m") o.cost_weight_m = x;
-            if (name == "cost_cap") o.cost_cap = x;
-            if (name == "max_edge_slant_deg") o.max_edge_slant_deg = x;
-            if (name == "max_off_centre") o.max_off_centre = x;
-          }
-        });
+    ForEach(node, prefix,
+            {"top_radius_m", "max_tops", "max_scene_tops", "offset_m", "edge_drop_m",
+             "min_extent_m", "min_grip_m", "max_clusters", "max_evaluated", "grip_weight",
+             "cost_weight_m", "cost_cap", "max_edge_slant_deg", "max_off_centre", "best_effort",
+             "grip_to_outline", "widen_to_edges"},
+            [&](const std::string& name, const YAML::Node& v, const std::string& path) {
+              if (name == "max_tops") {
+                o.max_tops = Integer(v, path);
+              } else if (name == "max_scene_tops") {
+                o.max_scene_tops = Integer(v, path);
+              } else if (name == "max_clusters") {
+                o.max_clusters = Integer(v, path);
+              } else if (name == "max_evaluated") {
+                o.max_evaluated = Integer(v, path);
+              } else if (name == "best_effort") {
+                o.best_effort = Bool(v, path);
+              } else if (name == "grip_to_outline") {
+                o.grip_to_outline = Bool(v, path);
+              } else if (name == "widen_to_edges") {
+                o.widen_to_edges = Bool(v, path);
+              } else {
+                const double x = Number(v, path);
+                if (name == "top_radius_m") o.top_radius_m = x;
+                if (name == "offset_m") o.offset_m = x;
+                if (name == "edge_drop_m") o.edge_drop_m = x;
+                if (name == "min_extent_m") o.min_extent_m = x;
+                if (name == "min_grip_m") o.min_grip_m = x;
+                if (name == "grip_weight") o.grip_weight = x;
+                if (name == "cost_weight_m") o.cost_weight_m = x;
+                if (name == "cost_cap") o.cost_cap = x;
+                if (name == "max_edge_slant_deg") o.max_edge_slant_deg = x;
+                if (name == "max_off_centre") o.max_off_centre = x;
+              }
+            });
   }
   void ReadFilter(const YAML::Node& node, const std::string& prefix, DepthFilterOptions& o) const {
     ForEach(node, prefix, {"keep_fraction", "background_tolerance_m"},
@@ -400,6 +402,8 @@ std::string ToYaml(const PlannerOptions& o) {
      << "  # tips at least this far below the top, (0, 1]\n"
      << "  grip_to_outline: " << (o.plus.grip_to_outline ? "true" : "false")
      << "  # tips down to the object's outline too\n"
+     << "  widen_to_edges: " << (o.plus.widen_to_edges ? "true" : "false")
+     << "  # pads open past the object's edges over their width\n"
      << "  max_clusters: " << o.plus.max_clusters << "  # clusters with a clear grasp, >= 1\n"
      << "  max_evaluated: " << o.plus.max_evaluated << "  # costs computed per cluster, >= 1\n"
      << "  grip_weight: " << YamlNumber(o.plus.grip_weight) << "  # [0, 10]\n"

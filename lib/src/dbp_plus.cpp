@@ -188,6 +188,17 @@ bool OnObject(const ObstacleMap& map, int u, int v, double limit_m) {
          map.known.ptr<uint8_t>(v)[u] && map.depth_m.ptr<float>(v)[u] <= limit_m;
 }
 
+// What the pads face over their width (EdgeSlantDeg's reading): the edges' slant, and the
+// farthest edge found on each side along the closing line [m, laterally at the edge pixel's own
+// depth], +-infinity where no line found one on that side.
+struct EdgeBand {
+  double slant_deg = 0.0;
+  double lo_m = std::numeric_limits<double>::infinity();
+  double hi_m = -std::numeric_limits<double>::infinity();
+};
+EdgeBand ReadEdgeBand(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir, double top_m,
+                      double drop_m, double pad_width_m, double px_per_m, double max_px);
+
 // One clear candidate.
 struct Option {
   int region = 0;  // index of its group
@@ -517,6 +528,13 @@ AcrossExtent ObjectAcross(const ObstacleMap& map, cv::Point2d centre_px, cv::Poi
 
 double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir, double top_m,
                     double drop_m, double pad_width_m, double px_per_m, double max_px) {
+  return ReadEdgeBand(map, centre_px, dir, top_m, drop_m, pad_width_m, px_per_m, max_px).slant_deg;
+}
+
+namespace {
+
+EdgeBand ReadEdgeBand(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir, double top_m,
+                      double drop_m, double pad_width_m, double px_per_m, double max_px) {
   if (!(std::isfinite(centre_px.x) && std::isfinite(centre_px.y) && std::isfinite(dir.x) &&
         std::isfinite(dir.y) && std::abs(std::hypot(dir.x, dir.y) - 1.0) < 1e-6 &&
         std::isfinite(top_m) && std::isfinite(drop_m) && drop_m > 0.0 &&
@@ -541,7 +559,8 @@ double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d d
   constexpr double kFractions[5] = {0.0, -0.4, -0.2, 0.2, 0.4};
   constexpr double kStep = 0.5;
   const int steps = static_cast<int>(std::ceil(max_px / kStep));
-  double worst = 0.0;
+  EdgeBand band;
+  double& worst = band.slant_deg;
   for (int side = 0; side < 2; ++side) {
     const double sign = side == 0 ? -1.0 : 1.0;
     // Least squares of the edge's position e against the offset a.
@@ -565,6 +584,11 @@ double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d d
       }
       if (!edge) continue;  // no edge within the stroke
       const double e = along(u, v);
+      if (side == 0) {
+        band.lo_m = std::min(band.lo_m, e);
+      } else {
+        band.hi_m = std::max(band.hi_m, e);
+      }
       n += 1;
       sa += a;
       se += e;
@@ -577,8 +601,10 @@ double EdgeSlantDeg(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d d
     const double slope = (sae - sa * se / n) / var;
     worst = std::max(worst, std::atan(std::abs(slope)) * 180.0 / M_PI);
   }
-  return worst;
+  return band;
 }
+
+}  // namespace
 
 namespace internal {
 
@@ -658,6 +684,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   std::vector<Option> chosen;
   const bool check_edges = po.max_edge_slant_deg < 90.0;
   const bool check_centre = po.max_off_centre < 1.0;
+  const bool widen = fixed <= 0.0 && po.widen_to_edges;
   // The candidates the fingers blocked, for the counts of a frame where none clears.
   thread_local std::vector<Blocking> finger_blocked;
   // The candidates of every group, in up to three passes: the first (strict) takes only
@@ -823,11 +850,30 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
         // The edges last of the checks that can refuse it: a candidate the fingers or the palm
         // block is not read, so an oblique one is a clear one (and the best-effort pass, which
         // takes them, finds something).
-        if (strict && check_edges &&
-            EdgeSlantDeg(map, o.c_px, o.dir, top, o.drop_m, fo.finger_width_m, px_per_m,
-                         max_open * px_per_m + 2.0) > po.max_edge_slant_deg) {
+        const EdgeBand band = ReadEdgeBand(map, o.c_px, o.dir, top, o.drop_m, fo.finger_width_m,
+                                           px_per_m, max_open * px_per_m + 2.0);
+        if (strict && check_edges && band.slant_deg > po.max_edge_slant_deg) {
           ++blocked[kOblique];
           continue;
+        }
+        // The pads open wider than the object over their whole width, not only on the closing
+        // line: an edge that slants within the limit, or a corner, reaches past the run's ends
+        // beside it (widen_to_edges). Only where the fingers clear at the wider opening too; else
+        // the opening stays as it was (and the fingers as they were read).
+        if (widen && std::isfinite(band.lo_m) && std::isfinite(band.hi_m)) {
+          const double c = o.center_m.dot(o.dir);
+          const double need = 2.0 * std::max(band.hi_m - c, c - band.lo_m) + top / fx + margin;
+          if (need > o.opening_m) {
+            const double wide = std::min(need, max_open);
+            const GripperRects wider = MakeGripperRects(fo, o.center_m, o.dir, wide);
+            const double at_wide =
+                std::min(MinDepthUnder(map, wider.finger[0], 0.0, far_any, stop, false),
+                         MinDepthUnder(map, wider.finger[1], 0.0, far_any, stop, false));
+            if (at_wide - fo.finger_clearance_m >= floor_needed) {
+              o.opening_m = wide;
+              finger = at_wide;
+            }
+          }
         }
         if (strict && check_centre &&
             off_middle_m(ObjectAcross(map, o.c_px, o.dir, top, o.drop_m, kMaxAcrossM * px_per_m)) !=

@@ -1284,6 +1284,56 @@ TEST(DbpPlus, TipsReachTheOutlineOfALyingCanOrTheGraspIsABestEffortOne) {
   EXPECT_NE(none.message.find("dbp_plus.grip_to_outline"), std::string::npos) << none.message;
 }
 
+// A 40 x 60 mm box top turned 20 degrees to the only closing direction (u): on the closing line
+// the run ends at its faces, but beside it, under the pads, the faces reach 3.2 mm farther on each
+// side (8.8 mm, the edge check's outer lines, x tan 20 degrees). With widen_to_edges the pads open
+// past every box point under the edge check's lines by the margin; without it only past the
+// line's own ends, and the box reaches into the margin.
+TEST(DbpPlus, PadsOpenPastTheObjectsEdgesOverTheirWidth) {
+  const double top = 0.45, turn = 20.0 * M_PI / 180.0, hx = 0.02, hy = 0.03;
+  cv::Mat depth = FlatDepth(kW, kH, 0.5f);
+  const auto on_box = [&](double x, double y) {
+    const double bx = std::cos(turn) * x + std::sin(turn) * y;
+    const double by = -std::sin(turn) * x + std::cos(turn) * y;
+    return std::abs(bx) <= hx && std::abs(by) <= hy;
+  };
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) {
+      if (on_box((u - kCx) * top / kFx, (v - kCy) * top / kFx)) depth.at<float>(v, u) = top;
+    }
+  }
+  PlannerOptions o = PlusOptions();
+  o.candidates.num_angles = 1;
+  o.plus.max_clusters = 1;
+  // How far the box reaches along the grasp's closing line, from its centre, within the edge
+  // check's outer lines (0.4 pad widths either side of it) [m].
+  const auto reach_under_pads = [&](const Grasp& g) {
+    const double c = std::cos(g.angle_deg * M_PI / 180.0), s = std::sin(g.angle_deg * M_PI / 180.0);
+    double far = 0.0;
+    for (double along = -0.06; along <= 0.06; along += 0.0002) {
+      for (double lateral = -0.4 * o.footprint.finger_width_m;
+           lateral <= 0.4 * o.footprint.finger_width_m + 1e-9; lateral += 0.0005) {
+        const double x = g.p_CG.x() + along * c - lateral * s;
+        const double y = g.p_CG.y() + along * s + lateral * c;
+        if (on_box(x, y)) far = std::max(far, std::abs(along));
+      }
+    }
+    return far;
+  };
+  const double margin = o.modifier.margin_m, px = top / kFx;
+  const PlanResult wide = Plan(Input(depth), o);
+  ASSERT_EQ(wide.status, PlanStatus::kOk) << wide.message;
+  const Grasp& g = wide.grasps.front();
+  EXPECT_EQ(wide.message, "");
+  EXPECT_GE(g.width_m / 2.0 - margin / 2.0 + px, reach_under_pads(g)) << g.width_m;
+  o.plus.widen_to_edges = false;
+  const PlanResult narrow = Plan(Input(depth), o);
+  ASSERT_EQ(narrow.status, PlanStatus::kOk) << narrow.message;
+  const Grasp& n = narrow.grasps.front();
+  EXPECT_LT(n.width_m / 2.0 - margin / 2.0 + px, reach_under_pads(n) - 0.002) << n.width_m;
+  EXPECT_GT(g.width_m, n.width_m + 0.004);
+}
+
 TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   PlannerOptions o;
   o.method = Method::kDbpPlus;
@@ -1303,6 +1353,7 @@ TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   o.plus.max_edge_slant_deg = 45.0;
   o.plus.max_off_centre = 0.7;
   o.plus.grip_to_outline = false;
+  o.plus.widen_to_edges = false;
   o.plus.best_effort = false;
   const PlannerOptions back = ParsePlannerConfig(ToYaml(o), "round-trip");
   EXPECT_EQ(back.method, Method::kDbpPlus);
@@ -1322,6 +1373,7 @@ TEST(DbpPlusConfig, OptionsRoundTripThroughYamlAndJsonNamesTheMethod) {
   EXPECT_EQ(back.plus.max_edge_slant_deg, 45.0);
   EXPECT_EQ(back.plus.max_off_centre, 0.7);
   EXPECT_FALSE(back.plus.grip_to_outline);
+  EXPECT_FALSE(back.plus.widen_to_edges);
   EXPECT_FALSE(back.plus.best_effort);
   EXPECT_EQ(ParsePlannerConfig("method: dbp+\n", "t").method, Method::kDbpPlus);
   std::string m = Thrown([] { ParsePlannerConfig("footprint: {palm_width_m: abc}\n", "t.yaml"); });

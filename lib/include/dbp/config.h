@@ -17,7 +17,8 @@
 //               finger_length_m: 0.06, palm_length_m: 0.115, palm_width_m: 0.07,
 //               finger_clearance_m: 0.005, palm_clearance_m: 0.005, rim_depth_m: 0}
 //   dbp_plus:  {top_radius_m: 0.02, max_tops: 4, offset_m: 0.01, edge_drop_m: 0.015,  # dbp+ only
-//               min_grip_m: 0.015, grip_to_outline: true, max_clusters: 6,
+//               min_grip_m: 0.015, grip_to_outline: true, widen_to_edges: true,
+//               max_clusters: 6,
 //               max_evaluated: 8, grip_weight: 0.5, cost_weight_m: 0.01, cost_cap: 10,
 //               max_edge_slant_deg: 30, max_off_centre: 0.5, best_effort: true}
 //

@@ -57,6 +57,15 @@ struct DbpPlusOptions {
   /// meet a surface that faces upwards, outside their friction cone; docs/results.md ("DBP+
   /// against its targets") measures it. A box's outline lies at its top, and nothing changes.
   bool grip_to_outline = true;
+  /// Open the pads wider than the object over their whole width, not only on the closing line:
+  /// where the farthest object edge the edge check reads on either side (its five lines across
+  /// the pad width) lies beyond the run's end, the opening grows to twice the larger distance from
+  /// the centre plus the margin (at most the stroke), if the fingers clear there too; else the
+  /// opening stays. Not with a fixed opening (modifier.fixed_width_m). Default true: on the
+  /// table, all 11 collisions of DBP+ in the 40-seed sweep were a finger landing on the target's
+  /// corner beside the closing line; docs/results.md ("Pads open over their whole width")
+  /// measures it.
+  bool widen_to_edges = true;
   /// Groups examined (a cluster with its centroid and tops, or a scene top), closest to the camera
   /// first, until this many have a clear grasp, >= 1. Default 6: our choice, for speed (the
   /// ranking prefers high objects anyway).
