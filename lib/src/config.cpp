@@ -195,33 +195,38 @@ class ConfigReader {
              "cost_weight_m", "cost_cap", "max_edge_slant_deg", "max_off_centre", "best_effort",
              "grip_to_outline", "widen_to_edges"},
             [&](const std::string& name, const YAML::Node& v, const std::string& path) {
-              if (name == "max_tops") {
-                o.max_tops = Integer(v, path);
-              } else if (name == "max_scene_tops") {
-                o.max_scene_tops = Integer(v, path);
-              } else if (name == "max_clusters") {
-                o.max_clusters = Integer(v, path);
-              } else if (name == "max_evaluated") {
-                o.max_evaluated = Integer(v, path);
-              } else if (name == "best_effort") {
-                o.best_effort = Bool(v, path);
-              } else if (name == "grip_to_outline") {
-                o.grip_to_outline = Bool(v, path);
-              } else if (name == "widen_to_edges") {
-                o.widen_to_edges = Bool(v, path);
-              } else {
-                const double x = Number(v, path);
-                if (name == "top_radius_m") o.top_radius_m = x;
-                if (name == "offset_m") o.offset_m = x;
-                if (name == "edge_drop_m") o.edge_drop_m = x;
-                if (name == "min_extent_m") o.min_extent_m = x;
-                if (name == "min_grip_m") o.min_grip_m = x;
-                if (name == "grip_weight") o.grip_weight = x;
-                if (name == "cost_weight_m") o.cost_weight_m = x;
-                if (name == "cost_cap") o.cost_cap = x;
-                if (name == "max_edge_slant_deg") o.max_edge_slant_deg = x;
-                if (name == "max_off_centre") o.max_off_centre = x;
+              static const std::pair<const char*, int DbpPlusOptions::*> kIntegers[] = {
+                  {"max_tops", &DbpPlusOptions::max_tops},
+                  {"max_scene_tops", &DbpPlusOptions::max_scene_tops},
+                  {"max_clusters", &DbpPlusOptions::max_clusters},
+                  {"max_evaluated", &DbpPlusOptions::max_evaluated}};
+              static const std::pair<const char*, bool DbpPlusOptions::*> kBools[] = {
+                  {"best_effort", &DbpPlusOptions::best_effort},
+                  {"grip_to_outline", &DbpPlusOptions::grip_to_outline},
+                  {"widen_to_edges", &DbpPlusOptions::widen_to_edges}};
+              for (const auto& [key, member] : kIntegers) {
+                if (name == key) {
+                  o.*member = Integer(v, path);
+                  return;
+                }
               }
+              for (const auto& [key, member] : kBools) {
+                if (name == key) {
+                  o.*member = Bool(v, path);
+                  return;
+                }
+              }
+              const double x = Number(v, path);
+              if (name == "top_radius_m") o.top_radius_m = x;
+              if (name == "offset_m") o.offset_m = x;
+              if (name == "edge_drop_m") o.edge_drop_m = x;
+              if (name == "min_extent_m") o.min_extent_m = x;
+              if (name == "min_grip_m") o.min_grip_m = x;
+              if (name == "grip_weight") o.grip_weight = x;
+              if (name == "cost_weight_m") o.cost_weight_m = x;
+              if (name == "cost_cap") o.cost_cap = x;
+              if (name == "max_edge_slant_deg") o.max_edge_slant_deg = x;
+              if (name == "max_off_centre") o.max_off_centre = x;
             });
   }
   void ReadFilter(const YAML::Node& node, const std::string& prefix, DepthFilterOptions& o) const {
