@@ -850,8 +850,11 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
         // The edges last of the checks that can refuse it: a candidate the fingers or the palm
         // block is not read, so an oblique one is a clear one (and the best-effort pass, which
         // takes them, finds something).
-        const EdgeBand band = ReadEdgeBand(map, o.c_px, o.dir, top, o.drop_m, fo.finger_width_m,
-                                           px_per_m, max_open * px_per_m + 2.0);
+        const bool read_edges = (strict && check_edges) || widen;
+        const EdgeBand band =
+            read_edges ? ReadEdgeBand(map, o.c_px, o.dir, top, o.drop_m, fo.finger_width_m,
+                                      px_per_m, max_open * px_per_m + 2.0)
+                       : EdgeBand();
         if (strict && check_edges && band.slant_deg > po.max_edge_slant_deg) {
           ++blocked[kOblique];
           continue;
