@@ -109,9 +109,14 @@ class Algorithm : public btActivatingCollisionAlgorithm {
     if (own_manifold_) out->refreshContactPoints();
   }
 
+  // Bullet's, from an algorithm of its own: this pair's is made only by processCollision, on the
+  // pair's manifold (continuous dispatch is not used by the world; the answer keeps no state).
   btScalar calculateTimeOfImpact(btCollisionObject* a, btCollisionObject* b,
                                  const btDispatcherInfo& info, btManifoldResult* out) override {
-    return Bullet()->calculateTimeOfImpact(a, b, info, out);
+    btCollisionAlgorithmConstructionInfo ci(m_dispatcher, 1);
+    btConvexConvexAlgorithm bullet(nullptr, ci, nullptr, nullptr, pd_, kPerturbationIterations,
+                                   kPerturbationThreshold);
+    return bullet.calculateTimeOfImpact(a, b, info, out);
   }
 
   void getAllContactManifolds(btManifoldArray& manifolds) override {
@@ -120,6 +125,7 @@ class Algorithm : public btActivatingCollisionAlgorithm {
 
  private:
   // Bullet's algorithm on this pair's manifold (it neither owns nor refreshes it; see above).
+  // Called only once the manifold exists.
   btConvexConvexAlgorithm* Bullet() {
     if (!bullet_) {
       btCollisionAlgorithmConstructionInfo ci(m_dispatcher, 1);

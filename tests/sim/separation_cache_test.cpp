@@ -157,6 +157,40 @@ TEST(SeparationCache, ContactsAreBulletsOwnToTheBitAcrossTheBreakingDistance) {
   EXPECT_EQ(plain.cache.counts().calls, 0);
 }
 
+// Continuous dispatch asks each pair for its time of impact: the answer is Bullet's.
+TEST(SeparationCache, TimesOfImpactAreBulletsOwn) {
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  btCollisionObject a, b;
+  a.setCollisionShape(Hull(&shapes, 0.03));
+  b.setCollisionShape(Hull(&shapes, 0.025));
+  a.setWorldTransform(btTransform::getIdentity());
+  a.setInterpolationWorldTransform(btTransform::getIdentity());
+  // B passes through A between its two poses.
+  b.setWorldTransform(btTransform(btQuaternion::getIdentity(), btVector3(0.2, 0.0, 0.0)));
+  b.setInterpolationWorldTransform(
+      btTransform(btQuaternion::getIdentity(), btVector3(-0.2, 0.0, 0.0)));
+  const auto toi = [&](bool cached) {
+    btDefaultCollisionConfiguration config;
+    btCollisionDispatcher dispatcher(&config);
+    internal::SeparationCache cache;
+    if (cached) cache.Register(config, dispatcher);
+    btCollisionObjectWrapper wa(nullptr, a.getCollisionShape(), &a, a.getWorldTransform(), -1, -1);
+    btCollisionObjectWrapper wb(nullptr, b.getCollisionShape(), &b, b.getWorldTransform(), -1, -1);
+    btCollisionAlgorithm* algorithm =
+        dispatcher.findAlgorithm(&wa, &wb, nullptr, BT_CONTACT_POINT_ALGORITHMS);
+    btManifoldResult result(&wa, &wb);
+    btDispatcherInfo info;
+    const btScalar t = algorithm->calculateTimeOfImpact(&a, &b, info, &result);
+    algorithm->~btCollisionAlgorithm();
+    dispatcher.freeCollisionAlgorithm(algorithm);
+    return t;
+  };
+  const btScalar plain = toi(false);
+  EXPECT_GT(plain, 0.0);
+  EXPECT_LT(plain, 0.5);  // B meets A before it has gone halfway
+  EXPECT_EQ(toi(true), plain);
+}
+
 // A pile dropped and settled (thousands of steps of contact) comes to rest the same to the bit.
 void ExpectSameSettledPile(Scene scene, int seed) {
   scene.physics.separation_cache = false;
