@@ -1,7 +1,6 @@
 #include "separation_cache.h"
 
 #include <new>
-#include <vector>
 
 #include <BulletCollision/BroadphaseCollision/btBroadphaseProxy.h>
 #include <BulletCollision/CollisionDispatch/btActivatingCollisionAlgorithm.h>

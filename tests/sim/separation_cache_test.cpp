@@ -153,7 +153,7 @@ TEST(SeparationCache, ContactsAreBulletsOwnToTheBitAcrossTheBreakingDistance) {
   EXPECT_GT(n.found_apart, 10);
   EXPECT_GT(n.bullet, 100);
   EXPECT_EQ(n.calls, n.cached_apart + n.found_apart + n.bullet);
-  // Box-box has its own algorithm, which is left alone: six of the seven pairs come here.
+  // A dispatcher it was not registered on never calls it.
   EXPECT_EQ(plain.cache.counts().calls, 0);
 }
 

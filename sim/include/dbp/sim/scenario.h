@@ -8,8 +8,7 @@
 //               floor_thickness_m: 0.01, ground_size_m: [1.2, 1.0], friction: 0.5}
 //   objects:                      # the pool; each entry one type, `count` copies (default 1)
 //     - {type: tomato_soup_can, count: 2}
-//     - {obj: meshes/bottle.obj, mass_kg: 0.2, friction: 0.6, name: bottle}   # relative to the
-//     file
+//     - {obj: meshes/bottle.obj, mass_kg: 0.2, friction: 0.6, name: bottle}  # relative to the file
 //     - {cosmetic: {shape: bottle, diameter_m: 0.04, height_m: 0.1, mass_kg: 0.06}, count: 60}
 //   draw: 20                      # optional: draw this many copies from the pool with the seed
 //   camera: {height_m: 0.85, x_m: 0, y_m: 0, yaw_deg: 0,       # looking straight down, or
