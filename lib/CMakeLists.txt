@@ -52,8 +52,10 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/dbpConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/dbpConfig.cmake ${PROJECT_BINARY_DIR}/dbpConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dbp)
 
-# The GMM kernels are also compiled for AVX-512F, which brings FMA instructions; without
-# contraction every target rounds each product and sum alike, so all of them give the same fits.
+# The GMM kernels and DBP+'s rounding of the closing lines' steps are also compiled for AVX-512F,
+# which brings FMA instructions; without contraction every target rounds each product and sum
+# alike, so all of them give the same fits and the same pixels.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_property(SOURCE src/gmm.cpp APPEND PROPERTY COMPILE_OPTIONS -ffp-contract=off)
+  set_property(SOURCE src/gmm.cpp src/dbp_plus.cpp APPEND PROPERTY COMPILE_OPTIONS
+               -ffp-contract=off)
 endif()

@@ -12,6 +12,7 @@
 #include "dbp/check.h"
 #include "dbp/footprint.h"
 #include "dbp_plus_internal.h"
+#include "isa.h"
 
 namespace dbp {
 namespace {
@@ -102,23 +103,67 @@ void ReadLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max
   }
   line.top = top;
   constexpr double kStep = 0.5;
-  const int steps = static_cast<int>(std::ceil(max_px / kStep)) + 1;
+  // A side leaves the image within 3 max(width, height) steps (each moves at least 0.35 px
+  // along the line's major axis), so no more are taken: the steps' positions stay far from the
+  // limits of an int.
+  const int steps = static_cast<int>(
+      std::min(std::ceil(max_px / kStep) + 1.0, 3.0 * std::max(depth.cols, depth.rows) + 2.0));
+  // The images' rows through plain pointers: the stores below would otherwise make the compiler
+  // reload the matrices' headers at every step.
+  const int cols = depth.cols, rows = depth.rows;
+  const float* const depth0 = depth.ptr<float>(0);
+  const std::size_t depth_stride = depth.step1();
+  const uint8_t* const known0 = map.known.ptr<uint8_t>(0);
+  const std::size_t known_stride = map.known.step1();
+  // The steps' pixels a chunk at a time: rounded, repeats dropped and their readings loaded in
+  // loops without exits (which let the loads of a chunk overlap), then taken in order until the
+  // side ends.
+  constexpr int kChunk = 16;
+  const internal::RoundStepsFn round_steps = internal::RoundStepsFor(internal::BestIsa());
+  int step_u[kChunk], step_v[kChunk], pix_u[kChunk], pix_v[kChunk];
+  float pix_d[kChunk];
+  uint8_t pix_known[kChunk], pix_in[kChunk];
   for (int side = 0; side < 2; ++side) {
     const double s = side == 0 ? -kStep : kStep;
+    const cv::Point2d step(s * dir.x, s * dir.y);
     double side_top = top;
     int last_u = cu, last_v = cv_;
-    for (int i = 1; i <= steps; ++i) {
-      const int u = internal::RoundHalfAway(c.x + i * s * dir.x);
-      const int v = internal::RoundHalfAway(c.y + i * s * dir.y);
-      if (u == last_u && v == last_v && i > 1) continue;
-      last_u = u;
-      last_v = v;
-      if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) break;
-      const float d = depth.ptr<float>(v)[u];
-      const bool known = map.known.ptr<uint8_t>(v)[u] != 0;
-      line.path[side].push_back({u, v, d, known});
-      if (d > side_top + max_drop_m || !known) break;
-      side_top = std::min(side_top, static_cast<double>(d));
+    std::vector<Line::Pixel>& path = line.path[side];
+    bool done = false;
+    for (int first = 1; first <= steps && !done; first += kChunk) {
+      const int count = std::min(kChunk, steps - first + 1);
+      round_steps(c, step, first, count, step_u, step_v);
+      int m = 0;
+      for (int j = 0; j < count; ++j) {
+        const int u = step_u[j], v = step_v[j];
+        pix_u[m] = u;
+        pix_v[m] = v;
+        m += (u != last_u) | (v != last_v) | (first + j == 1);
+        last_u = u;
+        last_v = v;
+      }
+      for (int j = 0; j < m; ++j) {
+        const int u = pix_u[j], v = pix_v[j];
+        const bool in = (u >= 0) & (v >= 0) & (u < cols) & (v < rows);
+        const std::size_t uu = in ? u : 0, vv = in ? v : 0;
+        pix_in[j] = in;
+        pix_d[j] = depth0[vv * depth_stride + uu];
+        pix_known[j] = known0[vv * known_stride + uu];
+      }
+      for (int j = 0; j < m; ++j) {
+        if (!pix_in[j]) {
+          done = true;
+          break;
+        }
+        const float d = pix_d[j];
+        const bool known = pix_known[j] != 0;
+        path.push_back({pix_u[j], pix_v[j], d, known});
+        if (d > side_top + max_drop_m || !known) {
+          done = true;
+          break;
+        }
+        side_top = std::min(side_top, static_cast<double>(d));
+      }
     }
   }
 }
@@ -607,6 +652,51 @@ EdgeBand ReadEdgeBand(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d
 }  // namespace
 
 namespace internal {
+namespace {
+
+// RoundSteps (dbp_plus_internal.h), written once and compiled for each instruction set (isa.h);
+// the file is compiled without contraction, so each product and sum rounds alike in all of them.
+DBP_ALWAYS_INLINE void RoundStepsBody(cv::Point2d c, cv::Point2d d, int first, int count, int* u,
+                                      int* v) {
+  for (int j = 0; j < count; ++j) {
+    const double x = c.x + (first + j) * d.x, y = c.y + (first + j) * d.y;
+    const int tx = static_cast<int>(x), ty = static_cast<int>(y);
+    const double fx = x - tx, fy = y - ty;
+    u[j] = tx + (fx >= 0.5 ? 1 : 0) - (fx <= -0.5 ? 1 : 0);
+    v[j] = ty + (fy >= 0.5 ? 1 : 0) - (fy <= -0.5 ? 1 : 0);
+  }
+}
+
+void RoundStepsBaseline(cv::Point2d c, cv::Point2d d, int first, int count, int* u, int* v) {
+  RoundStepsBody(c, d, first, count, u, v);
+}
+
+#if DBP_HAVE_X86_KERNELS
+__attribute__((target("avx2"))) void RoundStepsAvx2(cv::Point2d c, cv::Point2d d, int first,
+                                                    int count, int* u, int* v) {
+  RoundStepsBody(c, d, first, count, u, v);
+}
+
+__attribute__((target("avx512f"))) void RoundStepsAvx512(cv::Point2d c, cv::Point2d d, int first,
+                                                         int count, int* u, int* v) {
+  RoundStepsBody(c, d, first, count, u, v);
+}
+#endif
+
+}  // namespace
+
+RoundStepsFn RoundStepsFor(Isa isa) {
+  switch (isa) {
+#if DBP_HAVE_X86_KERNELS
+    case Isa::kAvx512:
+      return RoundStepsAvx512;
+    case Isa::kAvx2:
+      return RoundStepsAvx2;
+#endif
+    default:
+      return RoundStepsBaseline;
+  }
+}
 
 void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOptions& options,
                  const std::vector<char>& reachable, PlanResult& result) {

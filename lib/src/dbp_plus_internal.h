@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "dbp/planner.h"
+#include "isa.h"
 
 namespace dbp::internal {
 
@@ -20,6 +21,13 @@ inline int RoundHalfAway(double x) {
   const double f = x - t;
   return t + (f >= 0.5) - (f <= -0.5);
 }
+
+/// The pixels of `count` steps along a closing line: (u[j], v[j]) = (RoundHalfAway(c.x + (first +
+/// j) d.x), RoundHalfAway(c.y + (first + j) d.y)) for j < count, for positions within +-2^31 (the
+/// caller makes sure: RoundHalfAway's call to libm for larger values would keep the loop from
+/// vectorising). One function per instruction set, all giving the same pixels.
+using RoundStepsFn = void (*)(cv::Point2d c, cv::Point2d d, int first, int count, int* u, int* v);
+RoundStepsFn RoundStepsFor(Isa isa);
 
 /// Grasp frame G in C: x_G along the closing direction `angle_deg` in the image plane, z_G = +z_C
 /// (the approach), y_G = z_G x x_G.

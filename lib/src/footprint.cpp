@@ -491,10 +491,12 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
         for (int u = u0; u < u1; ++u) inside[u] = mask == nullptr || mask[u] != 0;
       }
     }
+    // Bitwise & (not &&), so that the loop vectorises.
     int count = 0;
     for (int u = 0; u < width; ++u) {
-      ok[u] = in[u] > 0.0f && in[u] < std::numeric_limits<float>::infinity();
-      count += ok[u];
+      const uint8_t good = (in[u] > 0.0f) & (in[u] < std::numeric_limits<float>::infinity());
+      ok[u] = good;
+      count += good;
     }
     num_valid += count;
   }
@@ -731,6 +733,34 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
   if (coarse || map.block_min_m.empty()) {
     scan(iu0, iu1, iv0, iv1);
     return best;
+  }
+  // With a stop, first the surface under the rectangle's centre: the pixel that sees the centre
+  // at the stop depth, then the one that sees it at the lateral depth read there, three times at
+  // most. A point of it below the stop (the per-pixel test of `scan`) is returned at once, as the
+  // scan would return the first it finds; on a finger over an object this settles the call
+  // without reading a block.
+  if (stop_below_m > near_m) {
+    double probe = std::min(stop_below_m, far_m);
+    int last_u = -1, last_v = -1;
+    for (int i = 0; i < 3; ++i) {
+      // Any pixel will do (the test below is exact), so the nearest one is found by truncation.
+      const double pu = k.cx + k.fx * rect.center_m.x / probe + 0.5;
+      const double pv = k.cy + k.fy * rect.center_m.y / probe + 0.5;
+      if (!(pu >= 0.0 && pv >= 0.0 && pu < image.cols && pv < image.rows)) break;
+      const int u = static_cast<int>(pu), v = static_cast<int>(pv);
+      if (u == last_u && v == last_v) break;
+      last_u = u;
+      last_v = v;
+      const float d = map.depth_m.ptr<float>(v)[u];
+      const float l = map.lateral_m.ptr<float>(v)[u];
+      if (d >= fnear && d <= ffar && d < stop_below_m) {
+        const double dx = map.xn[u] * l - rect.center_m.x;
+        const double dy = map.yn[v] * l - rect.center_m.y;
+        if (std::abs(dx * a.x + dy * a.y) <= ha && std::abs(dx * n.x + dy * n.y) <= hc) return d;
+      }
+      if (!(l > 0.0f)) break;
+      probe = l;
+    }
   }
   // Full resolution, a block of kBlock x kBlock pixels at a time: a block whose closest pixel is
   // out of the range or no closer than the best so far, or whose points' lateral box lies outside

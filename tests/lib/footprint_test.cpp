@@ -9,6 +9,7 @@
 #include <functional>
 #include <limits>
 #include <random>
+#include <set>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -556,6 +557,47 @@ TEST(RoundHalfAway, EqualsLround) {
   }
 }
 
+// The closing lines' steps, rounded in every instruction set, equal RoundHalfAway of the walk's
+// positions c + i s dir (s = +-0.5 px), also where a position lies within a few ulps of a half:
+// there a fused multiply-add (one rounding instead of two) would give the other pixel.
+TEST(RoundSteps, EqualsRoundHalfAwayOfEachStepInEveryInstructionSet) {
+  std::mt19937_64 rng(test::TestSeed(9));
+  constexpr int kCount = 37;  // not a multiple of any vector width
+  int near_half = 0, compared = 0;
+  for (const internal::Isa isa :
+       {internal::Isa::kBaseline, internal::Isa::kAvx2, internal::Isa::kAvx512}) {
+    if (!internal::IsaSupported(isa)) continue;
+    const internal::RoundStepsFn round_steps = internal::RoundStepsFor(isa);
+    for (int it = 0; it < 20000; ++it) {
+      const double angle = test::Uniform01(rng) * M_PI;
+      const double s = it % 2 == 0 ? 0.5 : -0.5;
+      const cv::Point2d dir(std::cos(angle), std::sin(angle));
+      const int first = 1 + static_cast<int>(rng() % 300);
+      cv::Point2d c(test::Uniform01(rng) * 640.0, test::Uniform01(rng) * 480.0);
+      if (it % 4 < 2) {
+        // Put one step's position a rounding away from a half.
+        const int j = static_cast<int>(rng() % kCount);
+        const double half = std::floor(c.x + (first + j) * s * dir.x) + 0.5;
+        c.x = half - (first + j) * s * dir.x;
+      }
+      int u[kCount], v[kCount];
+      round_steps(c, cv::Point2d(s * dir.x, s * dir.y), first, kCount, u, v);
+      for (int j = 0; j < kCount; ++j) {
+        const int i = first + j;
+        const double x = c.x + i * s * dir.x, y = c.y + i * s * dir.y;
+        near_half += std::abs(std::abs(x - std::trunc(x)) - 0.5) < 1e-12;
+        ++compared;
+        ASSERT_EQ(u[j], internal::RoundHalfAway(x))
+            << "isa " << static_cast<int>(isa) << ", x " << x;
+        ASSERT_EQ(v[j], internal::RoundHalfAway(y))
+            << "isa " << static_cast<int>(isa) << ", y " << y;
+      }
+    }
+  }
+  EXPECT_GT(near_half, 1000);
+  RecordProperty("steps_compared", compared);
+}
+
 // FindSceneTops against its definition, cell by cell over every other cell: on random frames
 // with holes and workspaces, from the map's cells of known pixels and from the image itself
 // (a map without them).
@@ -650,6 +692,79 @@ TEST(MinDepthUnder, UsesThePerspectiveOfTheIntrinsics) {
   // The depth range excludes the block.
   EXPECT_NEAR(MinDepthUnder(map, over, 0.6, 10.0, 0.0, false), 0.7, 1e-6);
   EXPECT_TRUE(std::isinf(MinDepthUnder(map, over, 0.8, 10.0, 0.0, false)));
+}
+
+// With a stop, MinDepthUnder may return the first point below it that it finds (the surface
+// under the rectangle's centre first, then the blocks): on random piles with holes, for random
+// rectangles, depth ranges and stops, it finds one exactly when the minimum of the per-pixel
+// definition lies below the stop, returns a depth some pixel under the rectangle has, and
+// otherwise returns that minimum. Both sides of the stop and the probe's shortcut are counted.
+TEST(MinDepthUnder, PropertyWithAStopAgreesWithThePerPixelMinimum) {
+  std::mt19937_64 rng(test::TestSeed(31));
+  const auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * test::Uniform01(rng); };
+  const int iterations = test::TestIterations(12);
+  int below = 0, above = 0, not_the_minimum = 0;
+  for (int it = 0; it < iterations; ++it) {
+    cv::Mat depth = FlatDepth(kW, kH, 0.75f);
+    for (int i = 0; i < 10; ++i) {
+      cv::Mat box = FlatDepth(kW, kH, 10.0f);
+      test::AddRotatedBoxTop(box, uniform(100, 540), uniform(80, 400), uniform(20, 110),
+                             uniform(15, 80), uniform(0, 180),
+                             static_cast<float>(uniform(0.52, 0.73)));
+      cv::min(depth, box, depth);
+    }
+    for (int i = 0; i < 3000; ++i) {
+      depth.at<float>(static_cast<int>(rng() % kH), static_cast<int>(rng() % kW)) = 0.0f;
+    }
+    const ObstacleMap map = Map(depth);
+    // Every pixel's obstacle depth and lateral point, for the per-pixel definition.
+    for (int r = 0; r < 150; ++r) {
+      LateralRect rect;
+      const double angle = uniform(0.0, M_PI);
+      rect.axis = {std::cos(angle), std::sin(angle)};
+      rect.center_m = {uniform(-0.2, 0.2), uniform(-0.15, 0.15)};
+      rect.half_along_m = uniform(0.002, 0.06);
+      rect.half_across_m = uniform(0.002, 0.04);
+      const double near = r % 3 == 0 ? uniform(0.5, 0.7) : 0.0;
+      const double far = r % 4 == 0 ? uniform(0.6, 0.8) : 10.0;
+      const double stop = uniform(0.5, 0.8);
+      const cv::Point2d n(-rect.axis.y, rect.axis.x);
+      double want = std::numeric_limits<double>::infinity();
+      std::set<float> under;  // the depths of the pixels under the rectangle, in range
+      for (int v = 0; v < kH; ++v) {
+        for (int u = 0; u < kW; ++u) {
+          const float d = map.depth_m.at<float>(v, u), l = map.lateral_m.at<float>(v, u);
+          if (!(d >= static_cast<float>(std::max(near, map.min_depth_m)) &&
+                d <= static_cast<float>(std::min(far, map.max_depth_m)))) {
+            continue;
+          }
+          const double dx = map.xn[u] * l - rect.center_m.x, dy = map.yn[v] * l - rect.center_m.y;
+          if (std::abs(dx * rect.axis.x + dy * rect.axis.y) > rect.half_along_m ||
+              std::abs(dx * n.x + dy * n.y) > rect.half_across_m) {
+            continue;
+          }
+          under.insert(d);
+          want = std::min(want, static_cast<double>(d));
+        }
+      }
+      const double got = MinDepthUnder(map, rect, near, far, stop, false);
+      SCOPED_TRACE("iteration " + std::to_string(it) + ", rectangle " + std::to_string(r));
+      EXPECT_EQ(MinDepthUnder(map, rect, near, far, 0.0, false), want);
+      EXPECT_EQ(got < stop, want < stop) << "got " << got << ", minimum " << want;
+      if (want < stop) {
+        ++below;
+        EXPECT_TRUE(under.count(static_cast<float>(got))) << got << " is no pixel's depth";
+        not_the_minimum += got != want;
+      } else {
+        ++above;
+        EXPECT_EQ(got, want);
+      }
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
+  EXPECT_GT(below, iterations * 20);
+  EXPECT_GT(above, iterations * 20);
+  EXPECT_GT(not_the_minimum, 0) << "no call stopped early at a point above the minimum";
 }
 
 TEST(CheckFootprint, FingersAndPalmSeeTheirOwnObstacles) {
@@ -1084,6 +1199,50 @@ TEST(DbpPlus, IsDeterministic) {
     EXPECT_EQ(a.grasps[i].angle_deg, b.grasps[i].angle_deg);
     EXPECT_EQ(a.grasps[i].score, b.grasps[i].score);
   }
+}
+
+// DBP+'s closing lines are rounded by a kernel compiled for each instruction set (isa.h): the
+// plans of random piles (grasps, their scores and every evaluated candidate) are the same in
+// every set this CPU runs.
+TEST(DbpPlus, PlansAreTheSameInEveryInstructionSet) {
+  const uint64_t seed = test::TestSeed(7);
+  int compared = 0;
+  for (int i = 0; i < test::TestIterations(20); ++i) {
+    std::mt19937_64 rng(seed + static_cast<uint64_t>(i));
+    const cv::Mat depth = RandomPile(rng);
+    PlanResult want;
+    for (const internal::Isa isa :
+         {internal::Isa::kBaseline, internal::Isa::kAvx2, internal::Isa::kAvx512}) {
+      if (!internal::IsaSupported(isa)) continue;
+      internal::IsaOverride().store(static_cast<int>(isa));
+      const PlanResult got = Plan(Input(depth), PlusOptions());
+      internal::IsaOverride().store(-1);
+      if (isa == internal::Isa::kBaseline) {
+        want = got;
+        continue;
+      }
+      ++compared;
+      SCOPED_TRACE("seed " + std::to_string(seed + i) + ", isa " +
+                   std::to_string(static_cast<int>(isa)));
+      EXPECT_EQ(got.status, want.status);
+      EXPECT_EQ(got.message, want.message);
+      ASSERT_EQ(got.grasps.size(), want.grasps.size());
+      for (std::size_t g = 0; g < got.grasps.size(); ++g) {
+        EXPECT_EQ(got.grasps[g].p_CG, want.grasps[g].p_CG);
+        EXPECT_EQ(got.grasps[g].angle_deg, want.grasps[g].angle_deg);
+        EXPECT_EQ(got.grasps[g].width_m, want.grasps[g].width_m);
+        EXPECT_EQ(got.grasps[g].score, want.grasps[g].score);
+      }
+      ASSERT_EQ(got.diagnostics.candidates.size(), want.diagnostics.candidates.size());
+      for (std::size_t c = 0; c < got.diagnostics.candidates.size(); ++c) {
+        EXPECT_EQ(got.diagnostics.candidates[c].candidate.center_px,
+                  want.diagnostics.candidates[c].candidate.center_px);
+        EXPECT_EQ(got.diagnostics.candidates[c].terms.e, want.diagnostics.candidates[c].terms.e);
+      }
+    }
+  }
+  if (!internal::IsaSupported(internal::Isa::kAvx2)) GTEST_SKIP() << "no AVX2 on this CPU";
+  EXPECT_GT(compared, 0);
 }
 
 // A parallelogram top at depth z: `height_px` tall (along v), its top and bottom sides `length_px`
