@@ -316,24 +316,34 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
   across.resize(size);
   adjacent.resize(size);
   for (std::size_t i = 0; i < size; ++i) key[i] = point[i].x < 0 ? kInfF : depth[i];
+  // Each row's left and right neighbours, and the minimum of the three, through a padded row
+  // (+inf at both ends), so that the loops have no branches and vectorise.
+  thread_local std::vector<float> padded, side;
+  padded.assign(static_cast<std::size_t>(cw) + 2, kInfF);
+  side.resize(cw);
   for (int cy = 0; cy < ch; ++cy) {
     const float* k = key.data() + static_cast<std::size_t>(cy) * cw;
+    std::copy(k, k + cw, padded.begin() + 1);
+    const float* p = padded.data() + 1;
     float* a = across.data() + static_cast<std::size_t>(cy) * cw;
+    // The row's own left and right neighbours go to `adjacent` (the rows above and below are
+    // added once `across` is complete).
+    float* adj = adjacent.data() + static_cast<std::size_t>(cy) * cw;
     for (int cx = 0; cx < cw; ++cx) {
-      const float left = cx > 0 ? k[cx - 1] : kInfF, right = cx + 1 < cw ? k[cx + 1] : kInfF;
-      a[cx] = std::min(std::min(left, right), k[cx]);
+      const float lr = std::min(p[cx - 1], p[cx + 1]);
+      adj[cx] = lr;
+      a[cx] = std::min(lr, p[cx]);
     }
   }
   for (int cy = 0; cy < ch; ++cy) {
-    const float* k = key.data() + static_cast<std::size_t>(cy) * cw;
-    const float* up = cy > 0 ? across.data() + static_cast<std::size_t>(cy - 1) * cw : nullptr;
-    const float* down =
-        cy + 1 < ch ? across.data() + static_cast<std::size_t>(cy + 1) * cw : nullptr;
     float* adj = adjacent.data() + static_cast<std::size_t>(cy) * cw;
-    for (int cx = 0; cx < cw; ++cx) {
-      const float left = cx > 0 ? k[cx - 1] : kInfF, right = cx + 1 < cw ? k[cx + 1] : kInfF;
-      const float vertical = std::min(up ? up[cx] : kInfF, down ? down[cx] : kInfF);
-      adj[cx] = std::min(std::min(left, right), vertical);
+    if (cy > 0) {
+      const float* up = across.data() + static_cast<std::size_t>(cy - 1) * cw;
+      for (int cx = 0; cx < cw; ++cx) adj[cx] = std::min(adj[cx], up[cx]);
+    }
+    if (cy + 1 < ch) {
+      const float* down = across.data() + static_cast<std::size_t>(cy + 1) * cw;
+      for (int cx = 0; cx < cw; ++cx) adj[cx] = std::min(adj[cx], down[cx]);
     }
   }
   const double adjacent_reach2 = 2.0 * (2 * cell - 1) * (2 * cell - 1);
