@@ -355,26 +355,31 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
       const double radius = radius_px(i);
       if (adjacent[i] < depth[i] && radius * radius >= adjacent_reach2) continue;
       const int r = static_cast<int>(std::ceil(radius / cell));
-      // Whether the cells within `reach` of this one hold a point within the radius that comes
-      // first. The adjacent cells and the next ring are tried before the whole disc: on noisy
-      // depths one of them usually rules the cell out, and the answer does not depend on the
-      // order.
-      const auto beaten = [&](int reach) {
-        for (int dy = -reach; dy <= reach; ++dy) {
+      // Whether the cells `ring` cells away from this one (along the farther axis) hold a point
+      // within the radius that comes first. The rings are tried from the inside out: on noisy
+      // depths one of the first two usually rules the cell out, and the answer does not depend
+      // on the order.
+      const double radius2 = radius * radius;
+      const auto beaten = [&](int ring) {
+        for (int dy = -ring; dy <= ring; ++dy) {
           const int y = cy + dy;
           if (y < 0 || y >= ch) continue;
-          for (int dx = -reach; dx <= reach; ++dx) {
+          // The whole row on the ring's top and bottom, its two ends on the rows between.
+          const int step = dy == -ring || dy == ring ? 1 : 2 * ring;
+          for (int dx = -ring; dx <= ring; dx += step) {
             const int x = cx + dx;
-            if (x < 0 || x >= cw || (dx == 0 && dy == 0)) continue;
+            if (x < 0 || x >= cw) continue;
             const std::size_t j = static_cast<std::size_t>(y) * cw + x;
             if (point[j].x < 0) continue;
             const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
-            if (du * du + dv * dv <= radius * radius && before(j, i)) return true;
+            if (du * du + dv * dv <= radius2 && before(j, i)) return true;
           }
         }
         return false;
       };
-      if (!beaten(std::min(r, 1)) && !beaten(std::min(r, 2)) && !beaten(r)) found.push_back(i);
+      bool top = true;
+      for (int ring = 1; ring <= r && top; ++ring) top = !beaten(ring);
+      if (top) found.push_back(i);
     }
   }
   std::sort(found.begin(), found.end(), before);
