@@ -52,10 +52,10 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/dbpConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/dbpConfig.cmake ${PROJECT_BINARY_DIR}/dbpConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dbp)
 
-# The GMM kernels and DBP+'s rounding of the closing lines' steps are also compiled for AVX-512F,
-# which brings FMA instructions; without contraction every target rounds each product and sum
-# alike, so all of them give the same fits and the same pixels.
+# The GMM kernels, DBP+'s rounding of the closing lines' steps and the footprint check's row test
+# are also compiled for AVX-512F, which brings FMA instructions; without contraction every target
+# rounds each product and sum alike, so all of them give the same fits, pixels and rows.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_property(SOURCE src/gmm.cpp src/dbp_plus.cpp APPEND PROPERTY COMPILE_OPTIONS
-               -ffp-contract=off)
+  set_property(SOURCE src/gmm.cpp src/dbp_plus.cpp src/footprint.cpp APPEND PROPERTY
+               COMPILE_OPTIONS -ffp-contract=off)
 endif()

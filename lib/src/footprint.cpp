@@ -671,6 +671,79 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   return map;
 }
 
+namespace {
+
+// The per-pixel test of MinDepthUnder's scan: a depth in [near, far] and closer than the best so
+// far, a lateral point inside the rectangle (centre c, axis a, normal n, half sizes ha, hc).
+struct PixelTest {
+  double cx, cy, ax, ay, nx, ny, ha, hc;
+  float near, far;
+};
+
+// Which rows of an edge block hold a pixel that may pass the test with `best` the best so far:
+// rows [v0, v0 + rows) of columns [u0, u0 + width), width <= kBlock, with u0 + kBlock within the
+// image (so that every row is read kBlock wide, the extra columns masked off). A row whose flag
+// is 0 holds none (the best only falls along a scan, which passes fewer); one whose flag is 1 is
+// read pixel by pixel. The same products and sums as the scan (the file is compiled without
+// contraction), so every instruction set flags the same rows. Compiled for each (isa.h).
+DBP_ALWAYS_INLINE void CandidateRowsBody(const ObstacleMap& map, const PixelTest& t, float best,
+                                         int u0, int width, int v0, int rows,
+                                         uint8_t* __restrict flags) {
+  constexpr int kB = ObstacleMap::kBlock;
+  const double* __restrict xn = map.xn.data() + u0;
+  for (int r = 0; r < rows; ++r) {
+    const float* __restrict d = map.depth_m.ptr<float>(v0 + r) + u0;
+    const float* __restrict lat = map.lateral_m.ptr<float>(v0 + r) + u0;
+    const double yn = map.yn[v0 + r];
+    int any = 0;
+    for (int j = 0; j < kB; ++j) {
+      const double l = lat[j];
+      const double dx = xn[j] * l - t.cx, dy = yn * l - t.cy;
+      const double along = dx * t.ax + dy * t.ay, across = dx * t.nx + dy * t.ny;
+      any |= (j < width) & (d[j] >= t.near) & (d[j] <= t.far) & (d[j] < best) &
+             !(std::abs(along) > t.ha) & !(std::abs(across) > t.hc);
+    }
+    flags[r] = static_cast<uint8_t>(any);
+  }
+}
+
+void CandidateRows(const ObstacleMap& map, const PixelTest& t, float best, int u0, int width,
+                   int v0, int rows, uint8_t* flags) {
+  CandidateRowsBody(map, t, best, u0, width, v0, rows, flags);
+}
+
+#if DBP_HAVE_X86_KERNELS
+__attribute__((target("avx2"))) void CandidateRowsAvx2(const ObstacleMap& map, const PixelTest& t,
+                                                       float best, int u0, int width, int v0,
+                                                       int rows, uint8_t* flags) {
+  CandidateRowsBody(map, t, best, u0, width, v0, rows, flags);
+}
+
+__attribute__((target("avx512f"))) void CandidateRowsAvx512(const ObstacleMap& map,
+                                                            const PixelTest& t, float best, int u0,
+                                                            int width, int v0, int rows,
+                                                            uint8_t* flags) {
+  CandidateRowsBody(map, t, best, u0, width, v0, rows, flags);
+}
+#endif
+
+using CandidateRowsFn = void (*)(const ObstacleMap&, const PixelTest&, float, int, int, int, int,
+                                 uint8_t*);
+CandidateRowsFn CandidateRowsFor(internal::Isa isa) {
+  switch (isa) {
+#if DBP_HAVE_X86_KERNELS
+    case internal::Isa::kAvx512:
+      return CandidateRowsAvx512;
+    case internal::Isa::kAvx2:
+      return CandidateRowsAvx2;
+#endif
+    default:
+      return CandidateRows;
+  }
+}
+
+}  // namespace
+
 double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double near_m, double far_m,
                      double stop_below_m, bool coarse) {
   near_m = std::max(near_m, map.min_depth_m);
@@ -821,13 +894,24 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
   const auto first = [](const EdgeBlock& x, const EdgeBlock& y) {
     return x.min_m != y.min_m ? x.min_m < y.min_m : x.by != y.by ? x.by < y.by : x.bx < y.bx;
   };
+  // Each edge block's rows are first tested kBlock pixels at a time (CandidateRows); only the
+  // rows that may hold a passing pixel are scanned.
+  const CandidateRowsFn candidate_rows = CandidateRowsFor(internal::BestIsa());
+  const PixelTest test{rect.center_m.x, rect.center_m.y, a.x, a.y, n.x, n.y, ha, hc, fnear, ffar};
   for (auto next = edges.begin(); next != edges.end(); ++next) {
     std::iter_swap(next, std::min_element(next, edges.end(), first));
     const EdgeBlock& e = *next;
     if (!(e.min_m < fbest)) break;
-    if (scan(std::max(iu0, e.bx * kB), std::min(iu1, e.bx * kB + kB - 1),
-             std::max(iv0, e.by * kB), std::min(iv1, e.by * kB + kB - 1))) {
-      return best;
+    const int a0 = std::max(iu0, e.bx * kB), a1 = std::min(iu1, e.bx * kB + kB - 1);
+    const int b0 = std::max(iv0, e.by * kB), b1 = std::min(iv1, e.by * kB + kB - 1);
+    if (a0 + kB > image.cols) {
+      if (scan(a0, a1, b0, b1)) return best;
+      continue;
+    }
+    uint8_t flags[kB];
+    candidate_rows(map, test, fbest, a0, a1 - a0 + 1, b0, b1 - b0 + 1, flags);
+    for (int iv = b0; iv <= b1; ++iv) {
+      if (flags[iv - b0] && scan(a0, a1, iv, iv)) return best;
     }
   }
   return best;

@@ -698,7 +698,8 @@ TEST(MinDepthUnder, UsesThePerspectiveOfTheIntrinsics) {
 // under the rectangle's centre first, then the blocks): on random piles with holes, for random
 // rectangles, depth ranges and stops, it finds one exactly when the minimum of the per-pixel
 // definition lies below the stop, returns a depth some pixel under the rectangle has, and
-// otherwise returns that minimum. Both sides of the stop and the probe's shortcut are counted.
+// otherwise returns that minimum; without a stop, that minimum. The same in every instruction
+// set. Both sides of the stop and the early answers are counted.
 TEST(MinDepthUnder, PropertyWithAStopAgreesWithThePerPixelMinimum) {
   std::mt19937_64 rng(test::TestSeed(31));
   const auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * test::Uniform01(rng); };
@@ -747,19 +748,36 @@ TEST(MinDepthUnder, PropertyWithAStopAgreesWithThePerPixelMinimum) {
           want = std::min(want, static_cast<double>(d));
         }
       }
-      const double got = MinDepthUnder(map, rect, near, far, stop, false);
-      SCOPED_TRACE("iteration " + std::to_string(it) + ", rectangle " + std::to_string(r));
-      EXPECT_EQ(MinDepthUnder(map, rect, near, far, 0.0, false), want);
-      EXPECT_EQ(got < stop, want < stop) << "got " << got << ", minimum " << want;
-      if (want < stop) {
-        ++below;
-        EXPECT_TRUE(under.count(static_cast<float>(got))) << got << " is no pixel's depth";
-        not_the_minimum += got != want;
-      } else {
-        ++above;
-        EXPECT_EQ(got, want);
+      // In every instruction set the edge blocks' row test is compiled for, the same answers.
+      double first_got = 0.0;
+      for (const internal::Isa isa :
+           {internal::Isa::kBaseline, internal::Isa::kAvx2, internal::Isa::kAvx512}) {
+        if (!internal::IsaSupported(isa)) continue;
+        internal::IsaOverride().store(static_cast<int>(isa));
+        const double got = MinDepthUnder(map, rect, near, far, stop, false);
+        const double full = MinDepthUnder(map, rect, near, far, 0.0, false);
+        internal::IsaOverride().store(-1);
+        SCOPED_TRACE("iteration " + std::to_string(it) + ", rectangle " + std::to_string(r) +
+                     ", isa " + std::to_string(static_cast<int>(isa)));
+        EXPECT_EQ(full, want);
+        EXPECT_EQ(got < stop, want < stop) << "got " << got << ", minimum " << want;
+        if (isa == internal::Isa::kBaseline) {
+          first_got = got;
+          if (want < stop) {
+            ++below;
+            not_the_minimum += got != want;
+          } else {
+            ++above;
+          }
+        }
+        EXPECT_EQ(got, first_got);
+        if (want < stop) {
+          EXPECT_TRUE(under.count(static_cast<float>(got))) << got << " is no pixel's depth";
+        } else {
+          EXPECT_EQ(got, want);
+        }
+        if (::testing::Test::HasFailure()) return;
       }
-      if (::testing::Test::HasFailure()) return;
     }
   }
   EXPECT_GT(below, iterations * 20);
