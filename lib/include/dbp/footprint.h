@@ -164,7 +164,9 @@ struct LateralRect {
 /// [near_m, far_m] [m]; +inf when there is none. With `coarse`, each coarse cell counts as one
 /// point: its closest pixel's (4^2 times fewer points; a closer pixel hides the others of its
 /// cell, up to 3 px away). The scan stops as soon as a point shallower than `stop_below_m` is
-/// found (that value is then returned; pass 0 to scan everything).
+/// found (that value is then returned; pass 0 to scan everything): at full resolution it tries the
+/// surface under the rectangle's centre first, then the blocks, so which such point it returns
+/// depends on that order; whether there is one does not.
 double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double near_m, double far_m,
                      double stop_below_m, bool coarse);
 
