@@ -724,6 +724,7 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
   auto t = Clock::now();
   const ObstacleMap map = MakeObstacleMap(depth_m, k, input.workspace, fo, input.background_m);
   result.timing_ms["map"] = MsSince(t);
+  t = Clock::now();
   diag.ddi_m = ComputeDdi(depth_m, options.ddi);
   result.timing_ms["ddi"] = MsSince(t);
 

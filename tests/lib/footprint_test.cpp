@@ -1205,6 +1205,28 @@ TEST(DbpPlus, AllInvalidAndEmptyFramesGetNoGraspOrAClearError) {
   EXPECT_THROW(Plan(in, PlusOptions()), std::invalid_argument);
 }
 
+// A DBP+ plan's stage times are disjoint intervals inside the plan's: filter, DBSCAN, regions, the
+// obstacle map, the DDI and the footprint stage (which holds the tops, walks, checks and cost) sum
+// to at most the total. (The DDI's time once included the map's, which this catches.)
+TEST(DbpPlus, StageTimesAreDisjointAndWithinTheTotal) {
+  cv::Mat depth = FlatDepth(kW, kH, 0.7f);
+  AddMetricBox(depth, -0.05, 0.0, 0.03, 0.06, 0.6f);
+  AddMetricBox(depth, 0.06, 0.03, 0.04, 0.05, 0.6f);
+  const PlanResult r = Plan(Input(depth), PlusOptions());
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+  double sum = 0.0;
+  for (const char* stage : {"filter", "dbscan", "regions", "map", "ddi", "footprint"}) {
+    ASSERT_TRUE(r.timing_ms.count(stage)) << stage;
+    EXPECT_GE(r.timing_ms.at(stage), 0.0) << stage;
+    sum += r.timing_ms.at(stage);
+  }
+  for (const char* part : {"tops", "walk", "check", "cost"}) {
+    ASSERT_TRUE(r.timing_ms.count(part)) << part;
+    EXPECT_LE(r.timing_ms.at(part), r.timing_ms.at("footprint")) << part;
+  }
+  EXPECT_LE(sum, r.timing_ms.at("total"));
+}
+
 TEST(DbpPlus, IsDeterministic) {
   cv::Mat depth = FlatDepth(kW, kH, 0.7f);
   AddMetricBox(depth, -0.05, 0.0, 0.03, 0.06, 0.6f);
