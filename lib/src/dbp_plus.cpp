@@ -370,9 +370,11 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
             const int x = cx + dx;
             if (x < 0 || x >= cw) continue;
             const std::size_t j = static_cast<std::size_t>(y) * cw + x;
-            if (point[j].x < 0) continue;
+            // The order first (an empty cell's depth orders it anywhere), then whether the cell
+            // holds a point, then the distance: near the cell the distance rarely decides.
+            if (!before(j, i) || point[j].x < 0) continue;
             const double du = point[j].x - point[i].x, dv = point[j].y - point[i].y;
-            if (du * du + dv * dv <= radius2 && before(j, i)) return true;
+            if (du * du + dv * dv <= radius2) return true;
           }
         }
         return false;
@@ -457,12 +459,19 @@ std::vector<cv::Point> FindTops(const PixelSet& pixels, const Region& region, do
     v1 = std::max(v1, p.y);
   }
   const int cw = (u1 - u0) / kCell + 1, ch = (v1 - v0) / kCell + 1;
-  // Per cell: the closest member (depth, then raster order, which is the members' order).
+  // Per cell: the closest member (depth, then raster order, which is the members' order). The
+  // cell's closest depth so far is kept beside it, and the choice made without a branch.
   std::vector<int> best(static_cast<std::size_t>(cw) * ch, -1);
+  thread_local std::vector<float> best_depth;
+  best_depth.assign(best.size(), 0.0f);
   for (const int i : region.members) {
     const cv::Point& p = pixels.pixels[i];
-    int& b = best[static_cast<std::size_t>((p.y - v0) / kCell) * cw + (p.x - u0) / kCell];
-    if (b < 0 || pixels.depth_m[i] < pixels.depth_m[b]) b = i;
+    const std::size_t c = static_cast<std::size_t>(static_cast<unsigned>(p.y - v0) / kCell) * cw +
+                          static_cast<unsigned>(p.x - u0) / kCell;
+    const float d = pixels.depth_m[i];
+    const bool take = (best[c] < 0) | (d < best_depth[c]);
+    best[c] = take ? i : best[c];
+    best_depth[c] = take ? d : best_depth[c];
   }
   std::vector<cv::Point> point(best.size(), cv::Point(-1, -1));
   std::vector<float> depth(best.size(), 0.0f);

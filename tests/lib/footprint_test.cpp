@@ -8,6 +8,7 @@
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <map>
 #include <random>
 #include <set>
 #include <string>
@@ -902,6 +903,82 @@ TEST(FindTops, TwoTouchingCylindersGiveTwoTops) {
   }
   EXPECT_TRUE(on_first && on_second);
   EXPECT_THROW(FindTops(pixels, regions[0], 0.0, 4), std::invalid_argument);
+}
+
+// FindTops against its definition, cell by cell over every other cell: the cells are 4 px
+// squares from the region's top-left member, each holding its closest member (the first in the
+// members' order among equals); a cell is a top when no other cell's member within the radius is
+// closer, or as close and earlier in the members' order. Random regions of noisy, bumpy depths
+// with ties (depths rounded to 1 mm), members in raster order.
+TEST(FindTops, PropertyEqualsTheCellByCellDefinition) {
+  std::mt19937_64 rng(test::TestSeed(37));
+  const auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * test::Uniform01(rng); };
+  const int iterations = test::TestIterations(60);
+  int tops_found = 0, ties = 0;
+  for (int it = 0; it < iterations; ++it) {
+    PixelSet pixels;
+    pixels.width = kW;
+    pixels.height = kH;
+    const int u_lo = static_cast<int>(rng() % 200), v_lo = static_cast<int>(rng() % 200);
+    const int w = 10 + static_cast<int>(rng() % 150), h = 10 + static_cast<int>(rng() % 120);
+    for (int v = v_lo; v < v_lo + h; ++v) {
+      for (int u = u_lo; u < u_lo + w; ++u) {
+        if (test::Uniform01(rng) < 0.3) continue;  // not a member
+        const double bump = 0.03 * std::sin(u * 0.13 + it) * std::cos(v * 0.11);
+        pixels.pixels.emplace_back(u, v);
+        pixels.depth_m.push_back(static_cast<float>(
+            std::round((0.65 + bump + uniform(-0.002, 0.002)) * 1000.0) / 1000.0));
+      }
+    }
+    Region region;
+    for (int i = 0; i < static_cast<int>(pixels.pixels.size()); ++i) {
+      if (rng() % 4 != 0) region.members.push_back(i);
+    }
+    if (region.members.empty()) continue;
+    const double radius_px = uniform(2.0, 40.0);
+    const int max_tops = 1 + static_cast<int>(rng() % 20);
+    int x0 = kW, y0 = kH;
+    for (const int i : region.members) {
+      x0 = std::min(x0, pixels.pixels[i].x);
+      y0 = std::min(y0, pixels.pixels[i].y);
+    }
+    std::map<std::pair<int, int>, int> cell;  // (cx, cy) -> its closest member
+    for (const int i : region.members) {
+      const cv::Point p = pixels.pixels[i];
+      const std::pair<int, int> key((p.x - x0) / 4, (p.y - y0) / 4);
+      const auto found = cell.find(key);
+      if (found == cell.end()) {
+        cell[key] = i;
+      } else {
+        ties += pixels.depth_m[i] == pixels.depth_m[found->second];
+        if (pixels.depth_m[i] < pixels.depth_m[found->second]) found->second = i;
+      }
+    }
+    std::vector<int> want;
+    for (const auto& [key, i] : cell) {
+      bool top = true;
+      for (const auto& [other, j] : cell) {
+        if (other == key) continue;
+        const double du = pixels.pixels[j].x - pixels.pixels[i].x;
+        const double dv = pixels.pixels[j].y - pixels.pixels[i].y;
+        const bool first = pixels.depth_m[j] < pixels.depth_m[i] ||
+                           (pixels.depth_m[j] == pixels.depth_m[i] && j < i);
+        if (du * du + dv * dv <= radius_px * radius_px && first) top = false;
+      }
+      if (top) want.push_back(i);
+    }
+    std::sort(want.begin(), want.end(), [&](int a, int b) {
+      return pixels.depth_m[a] != pixels.depth_m[b] ? pixels.depth_m[a] < pixels.depth_m[b] : a < b;
+    });
+    if (static_cast<int>(want.size()) > max_tops) want.resize(max_tops);
+    std::vector<cv::Point> want_px;
+    for (const int i : want) want_px.push_back(pixels.pixels[i]);
+    tops_found += !want_px.empty();
+    SCOPED_TRACE("iteration " + std::to_string(it));
+    EXPECT_EQ(FindTops(pixels, region, radius_px, max_tops), want_px);
+  }
+  EXPECT_GT(tops_found, iterations / 2);
+  EXPECT_GT(ties, iterations) << "the depths tie too rarely to test the order among equals";
 }
 
 PlanInput Input(const cv::Mat& depth) {
