@@ -226,12 +226,28 @@ Run WalkLine(const ObstacleMap& map, const Line& line, double drop_m) {
   return run;
 }
 
-// Whether pixel (u, v) is in the image, a reading inside the workspace and no deeper than
-// `limit_m` (the object's pixels as ObjectAcross and EdgeSlantDeg read them).
-bool OnObject(const ObstacleMap& map, int u, int v, double limit_m) {
-  return u >= 0 && v >= 0 && u < map.depth_m.cols && v < map.depth_m.rows &&
-         map.known.ptr<uint8_t>(v)[u] && map.depth_m.ptr<float>(v)[u] <= limit_m;
-}
+// Whether a pixel is in the image, a reading inside the workspace and no deeper than a limit (the
+// object's pixels as ObjectAcross and EdgeSlantDeg read them), through plain pointers to the
+// map's rows, which the walks would otherwise load from the matrices' headers at every step.
+struct ObjectPixels {
+  explicit ObjectPixels(const ObstacleMap& map, double limit)
+      : depth(map.depth_m.ptr<float>(0)),
+        known(map.known.ptr<uint8_t>(0)),
+        depth_stride(map.depth_m.step1()),
+        known_stride(map.known.step1()),
+        cols(map.depth_m.cols),
+        rows(map.depth_m.rows),
+        limit_m(limit) {}
+  bool operator()(int u, int v) const {
+    return u >= 0 && v >= 0 && u < cols && v < rows && known[v * known_stride + u] &&
+           depth[v * depth_stride + u] <= limit_m;
+  }
+  const float* depth;
+  const uint8_t* known;
+  std::size_t depth_stride, known_stride;
+  int cols, rows;
+  double limit_m;
+};
 
 // What the pads face over their width (EdgeSlantDeg's reading): the edges' slant, and the
 // farthest edge found on each side along the closing line [m, laterally at the edge pixel's own
@@ -541,6 +557,40 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
   return tops;
 }
 
+namespace {
+
+// What WalkSteps' callback says of a pixel.
+enum class StepVerdict { kOn, kEdge, kOut };
+
+// Walks the half-pixel steps p + i d, i = 1..steps, from the pixel (u, v): each step that rounds
+// (RoundHalfAway) to another pixel than the last one is given to `verdict`; on kOn the walk moves
+// there, else it stops and returns that verdict, leaving (u, v) at the last pixel on the object;
+// kOn when the steps run out. At most 3 max(width, height) + 2 steps are taken, by which a walk
+// has left any image (each step moves at least 0.35 px along the major axis), so `verdict` must
+// stop a walk that leaves the image. The steps are rounded a chunk at a time (RoundSteps).
+template <class Verdict>
+StepVerdict WalkSteps(const ObstacleMap& map, cv::Point2d p, cv::Point2d d, int steps, int& u,
+                      int& v, const Verdict& verdict) {
+  steps = std::min(steps, 3 * std::max(map.depth_m.cols, map.depth_m.rows) + 2);
+  constexpr int kChunk = 16;
+  const internal::RoundStepsFn round_steps = internal::RoundStepsFor(internal::BestIsa());
+  int step_u[kChunk], step_v[kChunk];
+  for (int first = 1; first <= steps; first += kChunk) {
+    const int count = std::min(kChunk, steps - first + 1);
+    round_steps(p, d, first, count, step_u, step_v);
+    for (int j = 0; j < count; ++j) {
+      if (step_u[j] == u && step_v[j] == v) continue;
+      const StepVerdict s = verdict(step_u[j], step_v[j]);
+      if (s != StepVerdict::kOn) return s;
+      u = step_u[j];
+      v = step_v[j];
+    }
+  }
+  return StepVerdict::kOn;
+}
+
+}  // namespace
+
 AcrossExtent ObjectAcross(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir,
                           double top_m, double drop_m, double max_px) {
   if (!(std::isfinite(centre_px.x) && std::isfinite(centre_px.y) && std::isfinite(dir.x) &&
@@ -556,7 +606,7 @@ AcrossExtent ObjectAcross(const ObstacleMap& map, cv::Point2d centre_px, cv::Poi
   }
   const cv::Mat& depth = map.depth_m;
   const cv::Point2d across(-dir.y, dir.x);
-  const auto on_object = [&](int u, int v) { return OnObject(map, u, v, top_m + drop_m); };
+  const ObjectPixels on_object(map, top_m + drop_m);
   AcrossExtent extent;
   const int cu = internal::RoundHalfAway(centre_px.x), cv_ = internal::RoundHalfAway(centre_px.y);
   if (!on_object(cu, cv_)) return extent;
@@ -565,23 +615,18 @@ AcrossExtent ObjectAcross(const ObstacleMap& map, cv::Point2d centre_px, cv::Poi
   const double centre = (centre_px.x - k.cx) / k.fx * top_m * across.x +
                         (centre_px.y - k.cy) / k.fy * top_m * across.y;
   constexpr double kStep = 0.5;
-  const int steps = static_cast<int>(std::ceil(max_px / kStep));
+  const int steps = static_cast<int>(std::min(std::ceil(max_px / kStep), 1e9));
   for (int side = 0; side < 2; ++side) {
     const double sign = side == 0 ? -1.0 : 1.0;
     int u = cu, v = cv_;
-    bool open = true;
-    for (int i = 1; i <= steps; ++i) {
-      const int next_u = internal::RoundHalfAway(centre_px.x + i * kStep * sign * across.x);
-      const int next_v = internal::RoundHalfAway(centre_px.y + i * kStep * sign * across.y);
-      if (next_u == u && next_v == v) continue;
-      if (next_u < 0 || next_v < 0 || next_u >= depth.cols || next_v >= depth.rows) break;
-      if (!on_object(next_u, next_v)) {
-        open = false;
-        break;
-      }
-      u = next_u;
-      v = next_v;
-    }
+    const StepVerdict end =
+        WalkSteps(map, centre_px, cv::Point2d(kStep * sign * across.x, kStep * sign * across.y),
+                  steps, u, v, [&](int nu, int nv) {
+                    if (nu < 0 || nv < 0 || nu >= depth.cols || nv >= depth.rows)
+                      return StepVerdict::kOut;
+                    return on_object(nu, nv) ? StepVerdict::kOn : StepVerdict::kEdge;
+                  });
+    const bool open = end != StepVerdict::kEdge;
     const double d = depth.ptr<float>(v)[u];
     const double at = map.xn[u] * d * across.x + map.yn[v] * d * across.y - centre;
     if (side == 0) {
@@ -619,7 +664,7 @@ EdgeBand ReadEdgeBand(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d
   }
   const cv::Mat& depth = map.depth_m;
   const cv::Point2d across(-dir.y, dir.x);
-  const auto on_object = [&](int u, int v) { return OnObject(map, u, v, top_m + drop_m); };
+  const ObjectPixels on_object(map, top_m + drop_m);
   // A point's position along the closing line, laterally at its own depth [m].
   const auto along = [&](int u, int v) {
     const double d = depth.ptr<float>(v)[u];
@@ -627,7 +672,7 @@ EdgeBand ReadEdgeBand(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d
   };
   constexpr double kFractions[5] = {0.0, -0.4, -0.2, 0.2, 0.4};
   constexpr double kStep = 0.5;
-  const int steps = static_cast<int>(std::ceil(max_px / kStep));
+  const int steps = static_cast<int>(std::min(std::ceil(max_px / kStep), 1e9));
   EdgeBand band;
   double& worst = band.slant_deg;
   for (int side = 0; side < 2; ++side) {
@@ -639,19 +684,12 @@ EdgeBand ReadEdgeBand(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d
       const cv::Point2d p = centre_px + a * px_per_m * across;
       int u = internal::RoundHalfAway(p.x), v = internal::RoundHalfAway(p.y);
       if (!on_object(u, v)) continue;  // the pad reaches past the object's end here
-      bool edge = false;
-      for (int i = 1; i <= steps; ++i) {
-        const int next_u = internal::RoundHalfAway(p.x + i * kStep * sign * dir.x);
-        const int next_v = internal::RoundHalfAway(p.y + i * kStep * sign * dir.y);
-        if (next_u == u && next_v == v) continue;
-        if (!on_object(next_u, next_v)) {
-          edge = true;
-          break;
-        }
-        u = next_u;
-        v = next_v;
-      }
-      if (!edge) continue;  // no edge within the stroke
+      const StepVerdict end =
+          WalkSteps(map, p, cv::Point2d(kStep * sign * dir.x, kStep * sign * dir.y), steps, u, v,
+                    [&](int nu, int nv) {
+                      return on_object(nu, nv) ? StepVerdict::kOn : StepVerdict::kEdge;
+                    });
+      if (end != StepVerdict::kEdge) continue;  // no edge within the stroke
       const double e = along(u, v);
       if (side == 0) {
         band.lo_m = std::min(band.lo_m, e);
@@ -839,7 +877,8 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
       // of what blocked the others are not taken, and they are reported only when no candidate of
       // any group is clear.
       auto t_stage = Clock::now();
-      std::vector<Option> walked;
+      thread_local std::vector<Option> walked;
+      walked.clear();
       thread_local Line line;
       for (int pi = 0; pi < static_cast<int>(positions.size()); ++pi) {
         for (int a = 0; a < n; ++a) {
@@ -916,8 +955,12 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
           }
         }
       }
-      std::sort(walked.begin(), walked.end(),
-                [](const Option& a, const Option& b) { return Before(a, b, &Option::pre); });
+      // Sorted by index (an option is large): Before is a total order, so the order is the same.
+      thread_local std::vector<int> by_bound;
+      by_bound.resize(walked.size());
+      std::iota(by_bound.begin(), by_bound.end(), 0);
+      std::sort(by_bound.begin(), by_bound.end(),
+                [&](int a, int b) { return Before(walked[a], walked[b], &Option::pre); });
       walk_ms += MsSince(t_stage);
       t_stage = Clock::now();
       // The best max_evaluated clear candidates so far, best first.
@@ -926,7 +969,8 @@ void PlanDbpPlus(const cv::Mat& depth_m, const PlanInput& input, const PlannerOp
         return static_cast<int>(clear.size()) >= po.max_evaluated &&
                Before(clear.back(), o, &Option::pre);
       };
-      for (Option& o : walked) {
+      for (const int wi : by_bound) {
+        Option& o = walked[wi];
         if (beaten(o)) break;  // sorted by bound: so is every later one
         const double top = o.top_m;
         const GripperRects rects = MakeGripperRects(fo, o.center_m, o.dir, o.opening_m);
