@@ -209,7 +209,10 @@ struct Columns {
   std::vector<float> c_min, c_lat, k_min, o_min, o_max, l_lo, l_hi, r_hi;
   std::vector<int> c_row, k_row;
   std::vector<double> y_lo, y_hi;
+  std::vector<uint64_t> c_key, k_key;  // FirstClosestKeys of c_* and k_*
   void Resize(int width) {
+    c_key.resize(width);
+    k_key.resize(width);
     for (std::vector<float>* a : {&c_min, &c_lat, &k_min, &o_min, &o_max, &l_lo, &l_hi, &r_hi}) {
       a->resize(width);
     }
@@ -257,22 +260,28 @@ DBP_ALWAYS_INLINE void RowKnownCells(const float* __restrict out, const uint8_t*
   }
 }
 
-// The first closest pixel in raster order of the cell whose columns are [u0, u1): the closest
-// column value, then the first row, then the first column among equals.
-// As one integer per column (the value's bits, which order positive floats and +inf as the
-// floats do, then the row, then the column), so that the smallest key is the first closest pixel
-// and no branch depends on the data (the old comparison's branches were the rows' hottest
-// instructions in the profile). The values are obstacle depths, positive or +inf.
-DBP_ALWAYS_INLINE int FirstClosestColumn(const float* c_min, const int* c_row, int u0, int u1) {
-  uint64_t best = std::numeric_limits<uint64_t>::max();
-  for (int u = u0; u < u1; ++u) {
+// The first closest pixel in raster order of each cell: the closest column value, then the first
+// row, then the first column among equals. As one integer per column (the value's bits, which
+// order positive floats and +inf as the floats do, then the row, then the column's place in its
+// cell), so that the smallest key of a cell is its first closest pixel and no branch depends on
+// the data (the old comparison's branches were the rows' hottest instructions in the profile).
+// The values are obstacle depths, positive or +inf. The keys of a whole row of cells are formed
+// in one loop, which vectorises.
+DBP_ALWAYS_INLINE void FirstClosestKeys(const float* __restrict c_min, const int* __restrict c_row,
+                                        int width, uint64_t* __restrict key) {
+  for (int u = 0; u < width; ++u) {
     uint32_t bits;
     std::memcpy(&bits, &c_min[u], sizeof bits);
-    const uint64_t key = (static_cast<uint64_t>(bits) << 32) |
-                         (static_cast<uint64_t>(static_cast<uint32_t>(c_row[u])) << 8) |
-                         static_cast<uint64_t>(u - u0);
-    best = key < best ? key : best;
+    key[u] = (static_cast<uint64_t>(bits) << 32) |
+             (static_cast<uint64_t>(static_cast<uint32_t>(c_row[u])) << 8) |
+             static_cast<uint64_t>(u % ObstacleMap::kCell);
   }
+}
+
+// The first closest column of the cell whose columns are [u0, u1), from FirstClosestKeys' keys.
+DBP_ALWAYS_INLINE int FirstClosestOfKeys(const uint64_t* key, int u0, int u1) {
+  uint64_t best = std::numeric_limits<uint64_t>::max();
+  for (int u = u0; u < u1; ++u) best = key[u] < best ? key[u] : best;
   return u0 + static_cast<int>(best & 0xFF);
 }
 
@@ -327,6 +336,8 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
   float* __restrict r_hi = col.r_hi.data();
   double* __restrict y_lo = col.y_lo.data();
   double* __restrict y_hi = col.y_hi.data();
+  uint64_t* __restrict c_key = col.c_key.data();
+  uint64_t* __restrict k_key = col.k_key.data();
   float lo = kFloatInf, hi = 0.0f, lat_hi = 0.0f, raised_hi = 0.0f;
   for (int v = 0; v < height; ++v) {
     const float* __restrict in = depth_m.ptr<float>(v);
@@ -371,13 +382,15 @@ DBP_ALWAYS_INLINE void MapRowsBody(const cv::Mat& depth_m, const cv::Mat& valid,
       float* coarse_lat = map.coarse_lateral_m.ptr<float>(v / kC);
       float* coarse_known = map.coarse_known_m.ptr<float>(v / kC);
       cv::Vec2i* coarse_known_px = map.coarse_known_px.ptr<cv::Vec2i>(v / kC);
+      FirstClosestKeys(c_min, c_row, width, c_key);
+      FirstClosestKeys(k_min, k_row, width, k_key);
       for (int c = 0; c < cw; ++c) {
         const int u0 = c * kC, u1 = std::min(width, (c + 1) * kC);
-        const int best = FirstClosestColumn(c_min, c_row, u0, u1);
+        const int best = FirstClosestOfKeys(c_key, u0, u1);
         coarse[c] = c_min[best];
         coarse_px[c] = cv::Vec2i(best, c_row[best]);
         coarse_lat[c] = c_lat[best];
-        const int k = FirstClosestColumn(k_min, k_row, u0, u1);
+        const int k = FirstClosestOfKeys(k_key, u0, u1);
         const bool any = k_min[k] < kFloatInf;
         coarse_known[c] = k_min[k];
         coarse_known_px[c] = any ? cv::Vec2i(k, k_row[k]) : cv::Vec2i(-1, -1);
