@@ -163,6 +163,31 @@ void FindRuns(const cv::Mat& image, uint8_t value, Runs& runs) {
   runs.row_first[image.rows] = runs.size();
 }
 
+// The runs of the other value: in each row of `width` columns, the gaps before, between and after
+// the runs of `runs` (FindRuns of one value), in order.
+void GapsOfRuns(const Runs& runs, int width, Runs& gaps) {
+  gaps.begin.clear();
+  gaps.end.clear();
+  const int rows = static_cast<int>(runs.row_first.size()) - 1;
+  gaps.row_first.assign(rows + 1, 0);
+  for (int v = 0; v < rows; ++v) {
+    gaps.row_first[v] = gaps.size();
+    int u = 0;
+    for (int i = runs.row_first[v]; i < runs.row_first[v + 1]; ++i) {
+      if (runs.begin[i] > u) {
+        gaps.begin.push_back(u);
+        gaps.end.push_back(runs.begin[i]);
+      }
+      u = runs.end[i];
+    }
+    if (u < width) {
+      gaps.begin.push_back(u);
+      gaps.end.push_back(width);
+    }
+  }
+  gaps.row_first[rows] = gaps.size();
+}
+
 int FindRoot(std::vector<int>& parent, int i) {
   while (parent[i] != i) {
     parent[i] = parent[parent[i]];
@@ -526,6 +551,7 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
   thread_local std::vector<int> run_start;
   hole_fill.clear();
   if (num_valid < width * height) {
+    bool speckles = false;  // whether any patch of readings joined the holes
     FindRuns(valid, 1, runs);
     LabelRuns(runs, false, root);
     const int n = runs.size();
@@ -562,6 +588,7 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
             const int r = root[i];
             if (!at_border[r] && area[r] < pad_m2) {
               std::memset(ok + runs.begin[i], 0, runs.end[i] - runs.begin[i]);
+              speckles = true;
             }
           }
         }
@@ -572,7 +599,14 @@ ObstacleMap MakeObstacleMap(const cv::Mat& depth_m, const Intrinsics& intrinsics
     // rim. One enclosed by readings inside the workspace is a shadow beside a depth edge (the
     // surface the camera looks at there is the far side of the edge) or a dropout on one surface:
     // an obstacle at the deepest reading on its border.
-    FindRuns(valid, 0, runs);
+    // Without speckles the holes' runs are the gaps between the readings' runs.
+    if (speckles) {
+      FindRuns(valid, 0, runs);
+    } else {
+      thread_local Runs gaps;
+      GapsOfRuns(runs, width, gaps);
+      std::swap(runs, gaps);
+    }
     LabelRuns(runs, true, root);
     const int h = runs.size();
     std::vector<char> open(h, 0);
