@@ -68,6 +68,36 @@ struct Line {
   std::vector<Pixel> path[2];
 };
 
+// What WalkSteps' callback says of a pixel.
+enum class StepVerdict { kOn, kEdge, kOut };
+
+// Walks the half-pixel steps p + i d, i = 1..steps, from the pixel (u, v): each step that rounds
+// (RoundHalfAway) to another pixel than the last one is given to `verdict`; on kOn the walk moves
+// there, else it stops and returns that verdict, leaving (u, v) at the last pixel on the object;
+// kOn when the steps run out. At most 3 max(width, height) + 2 steps are taken, by which a walk
+// has left any image (each step moves at least 0.35 px along the major axis), so `verdict` must
+// stop a walk that leaves the image. The steps are rounded a chunk at a time (RoundSteps).
+template <class Verdict>
+StepVerdict WalkSteps(const ObstacleMap& map, cv::Point2d p, cv::Point2d d, int steps, int& u,
+                      int& v, const Verdict& verdict) {
+  steps = std::min(steps, 3 * std::max(map.depth_m.cols, map.depth_m.rows) + 2);
+  constexpr int kChunk = 16;
+  const internal::RoundStepsFn round_steps = internal::RoundStepsFor(internal::BestIsa());
+  int step_u[kChunk], step_v[kChunk];
+  for (int first = 1; first <= steps; first += kChunk) {
+    const int count = std::min(kChunk, steps - first + 1);
+    round_steps(p, d, first, count, step_u, step_v);
+    for (int j = 0; j < count; ++j) {
+      if (step_u[j] == u && step_v[j] == v) continue;
+      const StepVerdict s = verdict(step_u[j], step_v[j]);
+      if (s != StepVerdict::kOn) return s;
+      u = step_u[j];
+      v = step_v[j];
+    }
+  }
+  return StepVerdict::kOn;
+}
+
 // Reads the pixels of the line through `c` along `dir` that a walk with a drop of at most
 // `max_drop_m` can reach: on each side up to and including the first pixel that is not known or
 // lies more than max_drop_m below the closest of the centre's and that side's pixels before it,
@@ -103,68 +133,29 @@ void ReadLine(const ObstacleMap& map, cv::Point2d c, cv::Point2d dir, double max
   }
   line.top = top;
   constexpr double kStep = 0.5;
-  // A side leaves the image within 3 max(width, height) steps (each moves at least 0.35 px
-  // along the line's major axis), so no more are taken: the steps' positions stay far from the
-  // limits of an int.
-  const int steps = static_cast<int>(
-      std::min(std::ceil(max_px / kStep) + 1.0, 3.0 * std::max(depth.cols, depth.rows) + 2.0));
-  // The images' rows through plain pointers: the stores below would otherwise make the compiler
-  // reload the matrices' headers at every step.
+  const int steps = static_cast<int>(std::min(std::ceil(max_px / kStep) + 1.0, 1e9));
+  // The images' rows through plain pointers: the stores into the path would otherwise make the
+  // compiler reload the matrices' headers at every step.
   const int cols = depth.cols, rows = depth.rows;
   const float* const depth0 = depth.ptr<float>(0);
   const std::size_t depth_stride = depth.step1();
   const uint8_t* const known0 = map.known.ptr<uint8_t>(0);
   const std::size_t known_stride = map.known.step1();
-  // The steps' pixels a chunk at a time: rounded, repeats dropped and their readings loaded in
-  // loops without exits (which let the loads of a chunk overlap), then taken in order until the
-  // side ends.
-  constexpr int kChunk = 16;
-  const internal::RoundStepsFn round_steps = internal::RoundStepsFor(internal::BestIsa());
-  int step_u[kChunk], step_v[kChunk], pix_u[kChunk], pix_v[kChunk];
-  float pix_d[kChunk];
-  uint8_t pix_known[kChunk], pix_in[kChunk];
   for (int side = 0; side < 2; ++side) {
     const double s = side == 0 ? -kStep : kStep;
-    const cv::Point2d step(s * dir.x, s * dir.y);
     double side_top = top;
-    int last_u = cu, last_v = cv_;
     std::vector<Line::Pixel>& path = line.path[side];
-    bool done = false;
-    for (int first = 1; first <= steps && !done; first += kChunk) {
-      const int count = std::min(kChunk, steps - first + 1);
-      round_steps(c, step, first, count, step_u, step_v);
-      int m = 0;
-      for (int j = 0; j < count; ++j) {
-        const int u = step_u[j], v = step_v[j];
-        pix_u[m] = u;
-        pix_v[m] = v;
-        m += (u != last_u) | (v != last_v) | (first + j == 1);
-        last_u = u;
-        last_v = v;
-      }
-      for (int j = 0; j < m; ++j) {
-        const int u = pix_u[j], v = pix_v[j];
-        const bool in = (u >= 0) & (v >= 0) & (u < cols) & (v < rows);
-        const std::size_t uu = in ? u : 0, vv = in ? v : 0;
-        pix_in[j] = in;
-        pix_d[j] = depth0[vv * depth_stride + uu];
-        pix_known[j] = known0[vv * known_stride + uu];
-      }
-      for (int j = 0; j < m; ++j) {
-        if (!pix_in[j]) {
-          done = true;
-          break;
-        }
-        const float d = pix_d[j];
-        const bool known = pix_known[j] != 0;
-        path.push_back({pix_u[j], pix_v[j], d, known});
-        if (d > side_top + max_drop_m || !known) {
-          done = true;
-          break;
-        }
-        side_top = std::min(side_top, static_cast<double>(d));
-      }
-    }
+    // The first step is read even when it rounds to the centre: the walk starts from no pixel.
+    int u = std::numeric_limits<int>::min(), v = u;
+    WalkSteps(map, c, cv::Point2d(s * dir.x, s * dir.y), steps, u, v, [&](int nu, int nv) {
+      if (nu < 0 || nv < 0 || nu >= cols || nv >= rows) return StepVerdict::kOut;
+      const float d = depth0[nv * depth_stride + nu];
+      const bool known = known0[nv * known_stride + nu] != 0;
+      path.push_back({nu, nv, d, known});
+      if (d > side_top + max_drop_m || !known) return StepVerdict::kEdge;
+      side_top = std::min(side_top, static_cast<double>(d));
+      return StepVerdict::kOn;
+    });
   }
 }
 
@@ -334,9 +325,8 @@ std::vector<std::size_t> CellTops(int cw, int ch, const std::vector<cv::Point>& 
   for (std::size_t i = 0; i < size; ++i) key[i] = point[i].x < 0 ? kInfF : depth[i];
   // Each row's left and right neighbours, and the minimum of the three, through a padded row
   // (+inf at both ends), so that the loops have no branches and vectorise.
-  thread_local std::vector<float> padded, side;
+  thread_local std::vector<float> padded;
   padded.assign(static_cast<std::size_t>(cw) + 2, kInfF);
-  side.resize(cw);
   for (int cy = 0; cy < ch; ++cy) {
     const float* k = key.data() + static_cast<std::size_t>(cy) * cw;
     std::copy(k, k + cw, padded.begin() + 1);
@@ -556,40 +546,6 @@ std::vector<cv::Point> FindSceneTops(const ObstacleMap& map, double top_radius_m
   }
   return tops;
 }
-
-namespace {
-
-// What WalkSteps' callback says of a pixel.
-enum class StepVerdict { kOn, kEdge, kOut };
-
-// Walks the half-pixel steps p + i d, i = 1..steps, from the pixel (u, v): each step that rounds
-// (RoundHalfAway) to another pixel than the last one is given to `verdict`; on kOn the walk moves
-// there, else it stops and returns that verdict, leaving (u, v) at the last pixel on the object;
-// kOn when the steps run out. At most 3 max(width, height) + 2 steps are taken, by which a walk
-// has left any image (each step moves at least 0.35 px along the major axis), so `verdict` must
-// stop a walk that leaves the image. The steps are rounded a chunk at a time (RoundSteps).
-template <class Verdict>
-StepVerdict WalkSteps(const ObstacleMap& map, cv::Point2d p, cv::Point2d d, int steps, int& u,
-                      int& v, const Verdict& verdict) {
-  steps = std::min(steps, 3 * std::max(map.depth_m.cols, map.depth_m.rows) + 2);
-  constexpr int kChunk = 16;
-  const internal::RoundStepsFn round_steps = internal::RoundStepsFor(internal::BestIsa());
-  int step_u[kChunk], step_v[kChunk];
-  for (int first = 1; first <= steps; first += kChunk) {
-    const int count = std::min(kChunk, steps - first + 1);
-    round_steps(p, d, first, count, step_u, step_v);
-    for (int j = 0; j < count; ++j) {
-      if (step_u[j] == u && step_v[j] == v) continue;
-      const StepVerdict s = verdict(step_u[j], step_v[j]);
-      if (s != StepVerdict::kOn) return s;
-      u = step_u[j];
-      v = step_v[j];
-    }
-  }
-  return StepVerdict::kOn;
-}
-
-}  // namespace
 
 AcrossExtent ObjectAcross(const ObstacleMap& map, cv::Point2d centre_px, cv::Point2d dir,
                           double top_m, double drop_m, double max_px) {
