@@ -1,6 +1,7 @@
 #include "dbp/sim/camera.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <sstream>
@@ -188,6 +189,17 @@ struct Camera::Impl {
   std::vector<RTCScene> prototypes;      // one per object of the world
   std::vector<RTCGeometry> instances;    // attached to `top` with geomID = object id
   std::vector<bool> enabled;
+  // The last frame, to trace again only the tiles where something changed: each object's
+  // transform as Embree was given it (compared to the bit), its mesh's bounds in its own frame,
+  // and the depth and ids traced.
+  std::vector<std::array<float, 12>> traced_xfm;
+  std::vector<bool> traced_present;
+  std::vector<Eigen::AlignedBox3d> local_bounds;
+  cv::Mat last_depth, last_ids;
+  bool have_frame = false;     // last_depth and last_ids hold the last frame
+  std::vector<uint8_t> dirty;  // per 4x4 tile, row-major
+  int tiles_x = 0, tiles_y = 0;
+  Camera::RenderStats stats;
   uint64_t world_uid = 0;
   uint64_t world_generation = 0;
   cv::Mat mask;
@@ -210,6 +222,10 @@ struct Camera::Impl {
     for (RTCScene s : prototypes) rtcReleaseScene(s);
     prototypes.clear();
     enabled.clear();
+    traced_xfm.clear();
+    traced_present.clear();
+    local_bounds.clear();
+    have_frame = false;
     if (top) rtcReleaseScene(top);
     top = nullptr;
     world_uid = 0;
@@ -240,8 +256,11 @@ struct Camera::Impl {
       if (!proto) ThrowEmbree(device, "rtcNewScene");
       // Built once per world and traced every frame: worth the best tree.
       rtcSetSceneBuildQuality(proto, RTC_BUILD_QUALITY_HIGH);
-      RTCGeometry mesh = MakeTriangles(device, Triangulate(world.scene().objects[id - 1]),
-                                       Eigen::Isometry3d::Identity());
+      const TriangleMesh triangles = Triangulate(world.scene().objects[id - 1]);
+      Eigen::AlignedBox3d bounds;
+      for (const Eigen::Vector3d& v : triangles.vertices_m) bounds.extend(v);
+      local_bounds.push_back(bounds);
+      RTCGeometry mesh = MakeTriangles(device, triangles, Eigen::Isometry3d::Identity());
       rtcAttachGeometry(proto, mesh);
       rtcReleaseGeometry(mesh);
       rtcCommitScene(proto);
@@ -258,16 +277,84 @@ struct Camera::Impl {
       instances.push_back(inst);
       enabled.push_back(false);
     }
+    traced_xfm.assign(instances.size(), {});
+    traced_present.assign(instances.size(), false);
     world_uid = world.uid();
     world_generation = 0;
   }
 
+  // Marks the tiles that may see `bounds` (an object's mesh box in its own frame) placed by the
+  // column-major 3x4 transform `xfm`. The box is grown by 1 mm and its image by 2 pixels, far more
+  // than the rounding of the single-precision rays and transforms; a box that reaches behind the
+  // camera's plane marks every tile.
+  void MarkTiles(const std::array<float, 12>& xfm, const Eigen::AlignedBox3d& bounds) {
+    if (bounds.isEmpty()) return;
+    const Intrinsics& k = spec.intrinsics;
+    Eigen::Matrix3d r;
+    Eigen::Vector3d t;
+    for (int c = 0; c < 3; ++c) {
+      for (int i = 0; i < 3; ++i) r(i, c) = xfm[3 * c + i];
+    }
+    for (int i = 0; i < 3; ++i) t[i] = xfm[9 + i];
+    const Eigen::Isometry3d X_CW = spec.X_WC.inverse();
+    const Eigen::Vector3d lo = bounds.min().array() - 1e-3, hi = bounds.max().array() + 1e-3;
+    double u_lo = 1e300, u_hi = -1e300, v_lo = 1e300, v_hi = -1e300;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d p_O((corner & 1) ? hi.x() : lo.x(), (corner & 2) ? hi.y() : lo.y(),
+                                (corner & 4) ? hi.z() : lo.z());
+      const Eigen::Vector3d p_C = X_CW * (r * p_O + t);
+      if (!(p_C.z() > 1e-3)) {
+        std::fill(dirty.begin(), dirty.end(), 1);
+        return;
+      }
+      const double u = k.fx * p_C.x() / p_C.z() + k.cx, v = k.fy * p_C.y() / p_C.z() + k.cy;
+      u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u);
+      v_lo = std::min(v_lo, v), v_hi = std::max(v_hi, v);
+    }
+    if (!(u_hi >= -2.0 && v_hi >= -2.0 && u_lo <= k.width + 1.0 && v_lo <= k.height + 1.0)) {
+      return;  // wholly outside the image (or not a number: then every tile below)
+    }
+    const auto tile_of = [](double px, int tiles) {
+      return std::clamp(static_cast<int>(std::floor(px / 4.0)), 0, tiles - 1);
+    };
+    const int tx0 = tile_of(u_lo - 2.0, tiles_x), tx1 = tile_of(u_hi + 2.0, tiles_x);
+    const int ty0 = tile_of(v_lo - 2.0, tiles_y), ty1 = tile_of(v_hi + 2.0, tiles_y);
+    for (int ty = ty0; ty <= ty1; ++ty) {
+      std::fill(dirty.begin() + ty * tiles_x + tx0, dirty.begin() + ty * tiles_x + tx1 + 1, 1);
+    }
+  }
+
+  // Moves the Embree scene to the world as it is now and marks the tiles to trace: all of them
+  // without a last frame, else those that may see an object where it was or where it is, for
+  // every object that came, went or moved since.
   void Sync(const World& world) {
     if (world_uid != world.uid()) BuildScene(world);
     world_generation = world.generation();
+    const Intrinsics& k = spec.intrinsics;
+    tiles_x = (k.width + 3) / 4;
+    tiles_y = (k.height + 3) / 4;
+    const bool have_last = have_frame;
+    dirty.assign(static_cast<size_t>(tiles_x) * tiles_y, have_last ? 0 : 1);
     for (int id = 1; id <= world.object_count(); ++id) {
       RTCGeometry inst = instances[id - 1];
       const bool present = world.IsPresent(id);
+      std::array<float, 12> xfm{};
+      if (present) {
+        const Eigen::Isometry3d X = world.ObjectPose(id);
+        for (int c = 0; c < 3; ++c) {
+          for (int r = 0; r < 3; ++r) xfm[3 * c + r] = static_cast<float>(X.linear()(r, c));
+        }
+        for (int r = 0; r < 3; ++r) xfm[9 + r] = static_cast<float>(X.translation()[r]);
+      }
+      const bool was = traced_present[id - 1];
+      const bool moved =
+          present && was && std::memcmp(xfm.data(), traced_xfm[id - 1].data(), sizeof(xfm)) != 0;
+      if (have_last && (present != was || moved)) {
+        if (was) MarkTiles(traced_xfm[id - 1], local_bounds[id - 1]);
+        if (present) MarkTiles(xfm, local_bounds[id - 1]);
+      }
+      traced_present[id - 1] = present;
+      if (present) traced_xfm[id - 1] = xfm;
       if (present != enabled[id - 1]) {
         if (present) {
           rtcEnableGeometry(inst);
@@ -276,14 +363,8 @@ struct Camera::Impl {
         }
         enabled[id - 1] = present;
       }
-      if (!present) continue;
-      const Eigen::Isometry3d X = world.ObjectPose(id);
-      float xfm[12];
-      for (int c = 0; c < 3; ++c) {
-        for (int r = 0; r < 3; ++r) xfm[3 * c + r] = static_cast<float>(X.linear()(r, c));
-      }
-      for (int r = 0; r < 3; ++r) xfm[9 + r] = static_cast<float>(X.translation()[r]);
-      rtcSetGeometryTransform(inst, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+      if (!present || (was && !moved)) continue;  // unchanged since the last frame
+      rtcSetGeometryTransform(inst, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm.data());
       rtcCommitGeometry(inst);
     }
     rtcCommitScene(top);
@@ -332,9 +413,8 @@ void Camera::RenderInto(const World& world, Frame* frame) {
   Frame& f = *frame;
   f.intrinsics = k;
   f.X_WC = m.spec.X_WC;
-  // Reuses the frame's buffers when they have the right size and type.
-  f.depth_m.create(k.height, k.width, CV_32FC1);
-  f.ids.create(k.height, k.width, CV_16UC1);
+  m.last_depth.create(k.height, k.width, CV_32FC1);  // allocates only the first time
+  m.last_ids.create(k.height, k.width, CV_16UC1);
   if (m.mask_world_uid != world.uid()) {
     m.mask = WorkspaceMask(m.spec, world.container());
     m.mask_world_uid = world.uid();
@@ -357,10 +437,14 @@ void Camera::RenderInto(const World& world, Frame* frame) {
     rh.ray.flags[j] = 0;
   }
   const float far = static_cast<float>(m.spec.max_range_m);
-  // 4x4 pixel tiles, one 16-ray packet each, in the order the packets were laid out.
+  // 4x4 pixel tiles, one 16-ray packet each, in the order the packets were laid out; only the
+  // tiles Sync marked are traced, the others keep what the last frame traced.
   size_t tile = 0;
+  m.stats = {static_cast<int>(m.dirty.size()), 0};
   for (int v0 = 0; v0 < k.height; v0 += 4) {
     for (int u0 = 0; u0 < k.width; u0 += 4, ++tile) {
+      if (!m.dirty[tile]) continue;
+      ++m.stats.traced_tiles;
       const Impl::Packet& p = m.packets[tile];
       std::memcpy(rh.ray.dir_x, p.dir_x, sizeof(p.dir_x));
       std::memcpy(rh.ray.dir_y, p.dir_y, sizeof(p.dir_y));
@@ -373,8 +457,8 @@ void Camera::RenderInto(const World& world, Frame* frame) {
       rtcIntersect16(p.valid, m.top, &context, &rh);
       const int rows = std::min(4, k.height - v0), cols = std::min(4, k.width - u0);
       for (int r = 0; r < rows; ++r) {
-        float* depth = f.depth_m.ptr<float>(v0 + r) + u0;
-        uint16_t* ids = f.ids.ptr<uint16_t>(v0 + r) + u0;
+        float* depth = m.last_depth.ptr<float>(v0 + r) + u0;
+        uint16_t* ids = m.last_ids.ptr<uint16_t>(v0 + r) + u0;
         for (int c = 0; c < cols; ++c) {
           const int j = 4 * r + c;
           const bool hit = rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID;
@@ -385,7 +469,15 @@ void Camera::RenderInto(const World& world, Frame* frame) {
       }
     }
   }
+  m.have_frame = true;
+  // Reuses the frame's buffers when they have the right size and type.
+  m.last_depth.copyTo(f.depth_m);
+  m.last_ids.copyTo(f.ids);
 }
+
+Camera::RenderStats Camera::last_render() const { return impl_->stats; }
+
+void Camera::Invalidate() { impl_->have_frame = false; }
 
 // ---------------------------------------------------------------------------------------------
 // The reference path.

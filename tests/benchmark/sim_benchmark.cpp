@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <benchmark/benchmark.h>
 
@@ -72,13 +73,14 @@ World& Settled(const char* name) {
   return *w;
 }
 
-// The fast path into a reused frame (what a render loop does).
+// The fast path into a reused frame (what a render loop does), every tile traced.
 void BM_Render(benchmark::State& state, const char* name) {
   World& world = Settled(name);
   Camera camera(world.scene().camera);
   Frame frame;
   camera.RenderInto(world, &frame);  // builds the Embree scene once
   for (auto _ : state) {
+    camera.Invalidate();  // else nothing changed and nothing is traced
     camera.RenderInto(world, &frame);
     benchmark::DoNotOptimize(frame.depth_m.data);
   }
@@ -90,8 +92,43 @@ BENCHMARK_CAPTURE(BM_Render, cosmetics, "cosmetics")
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_Render, table_20, "table-20")->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// A fresh Frame each time (allocation included), after objects moved: the first render after a
-// grasp trial, which also re-uploads every instance transform.
+// As in a round: after one object was taken out (in turn, from the settled scene) and the rest
+// resettled for 0.25 s, the camera that saw the scene before renders it again; it traces only the
+// tiles that may see what moved. Counter: traced = the share of the image's tiles traced.
+void BM_RenderAfterAttempt(benchmark::State& state, const char* name) {
+  World& world = Settled(name);
+  const dbp::sim::WorldSnapshot settled = world.Snapshot();
+  Camera camera(world.scene().camera);
+  Frame frame;
+  int next = 0;
+  double traced = 0.0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    world.Restore(settled);
+    camera.RenderInto(world, &frame);
+    const std::vector<int> ids = world.PresentIds();
+    world.RemoveObject(ids[next++ % ids.size()]);
+    world.Step(60);
+    state.ResumeTiming();
+    camera.RenderInto(world, &frame);
+    benchmark::DoNotOptimize(frame.depth_m.data);
+    traced += static_cast<double>(camera.last_render().traced_tiles) / camera.last_render().tiles;
+  }
+  world.Restore(settled);
+  state.counters["traced"] = traced / static_cast<double>(state.iterations());
+}
+BENCHMARK_CAPTURE(BM_RenderAfterAttempt, bin_45, "bin-45")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_RenderAfterAttempt, cosmetics, "cosmetics")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_RenderAfterAttempt, table_20, "table-20")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// A fresh Frame each time (allocation included), after an object was removed: only its tiles are
+// traced again.
 void BM_RenderAfterRemoval(benchmark::State& state) {
   World world(BuildScene(LoadScenario("bin-45"), 1));
   world.Populate(1);

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "dbp/sim/noise.h"
+#include "dbp/sim/scenario.h"
 #include "dbp/sim/world.h"
 #include "fixture.h"
 
@@ -207,12 +208,84 @@ TEST(CameraTest, RenderIntoReusesTheFrameBuffers) {
   EXPECT_THROWS_NAMING(camera.RenderInto(world, nullptr), "frame is null");
 }
 
-// The fast path against Bullet's own rayTest on a settled pile of every part kind.
 struct AgreementCase {
   const char* name;
   Eigen::Isometry3d X_WC;
 };
+void PrintTo(const AgreementCase& c, std::ostream* os) { *os << c.name; }
 
+// A render traces again only where something changed: what it returns must be, to the bit, what
+// a camera without a last frame traces, after every kind of change.
+bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() &&
+         std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
+}
+
+void ExpectAsTracedAfresh(const World& world, Camera& camera, const char* after) {
+  const Frame kept = camera.Render(world);
+  Camera fresh(camera.spec());
+  const Frame full = fresh.Render(world);
+  EXPECT_EQ(fresh.last_render().traced_tiles, fresh.last_render().tiles) << after;
+  EXPECT_TRUE(SameBytes(kept.depth_m, full.depth_m)) << "depth differs after " << after;
+  EXPECT_TRUE(SameBytes(kept.ids, full.ids)) << "ids differ after " << after;
+  EXPECT_TRUE(SameBytes(kept.mask, full.mask)) << "mask differs after " << after;
+}
+
+class CameraIncrementalTest : public ::testing::TestWithParam<AgreementCase> {};
+
+TEST_P(CameraIncrementalTest, EveryRenderIsTheFullTraceToTheBit) {
+  Scene scene = BuildScene(LoadScenario("bin-45"), 1);
+  if (std::string(GetParam().name) != "Scenario") scene.camera.X_WC = GetParam().X_WC;
+  World world(scene);
+  world.Populate(1);
+  Camera camera(scene.camera);
+  const int tiles = camera.Render(world).depth_m.total() / 16;
+  EXPECT_EQ(camera.last_render().traced_tiles, tiles);  // no last frame: everything
+
+  ExpectAsTracedAfresh(world, camera, "nothing changed");
+  EXPECT_EQ(camera.last_render().traced_tiles, 0);
+
+  world.RemoveObject(7);
+  ExpectAsTracedAfresh(world, camera, "a removal");
+  EXPECT_GT(camera.last_render().traced_tiles, 0);
+  EXPECT_LT(camera.last_render().traced_tiles, tiles / 4);
+
+  // An object moved by the smallest step a float transform shows, one turned, one dropped in
+  // from above the others, one put back.
+  Eigen::Isometry3d X = world.ObjectPose(3);
+  X.translation().x() = std::nextafter(static_cast<float>(X.translation().x()), 1.0f);
+  world.PlaceObject(3, X);
+  ExpectAsTracedAfresh(world, camera, "a move of one float step");
+  X = world.ObjectPose(12);
+  X.linear() = X.linear() * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  world.PlaceObject(12, X);
+  ExpectAsTracedAfresh(world, camera, "a turn");
+  world.PlaceObject(20, At(0.02, -0.03, 0.3));
+  ExpectAsTracedAfresh(world, camera, "a move over the pile");
+  world.PlaceObject(7, world.ObjectPose(7));
+  ExpectAsTracedAfresh(world, camera, "an object put back");
+
+  // Physics: the pile resettles around the moved objects.
+  world.Step(120);
+  ExpectAsTracedAfresh(world, camera, "120 steps");
+  // Another world (a new Embree scene) and back.
+  World other(scene);
+  other.Populate(2);
+  ExpectAsTracedAfresh(other, camera, "another world");
+  world.Restore(world.Snapshot());
+  ExpectAsTracedAfresh(world, camera, "a restore");
+
+  camera.Invalidate();
+  ExpectAsTracedAfresh(world, camera, "Invalidate");
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Views, CameraIncrementalTest,
+    ::testing::Values(AgreementCase{"Scenario", Eigen::Isometry3d::Identity()},
+                      AgreementCase{"Slanted", LookAt({0.35, -0.3, 0.45}, {0.0, 0.0, 0.05})}),
+    [](const ::testing::TestParamInfo<AgreementCase>& info) { return info.param.name; });
+
+// The fast path against Bullet's own rayTest on a settled pile of every part kind.
 class CameraAgreementTest : public ::testing::TestWithParam<AgreementCase> {};
 
 TEST_P(CameraAgreementTest, FastPathAgreesWithBulletRayTest) {

@@ -74,8 +74,9 @@ cv::Mat WorkspaceMask(const CameraSpec& camera, const ContainerSpec& container);
 
 /// The fast renderer. It mirrors the world's container and present objects in an Embree scene
 /// (one instance per object, moved to the object's pose on every Render) and traces one ray per
-/// pixel. Not thread-safe; one Camera per thread. A Camera may render several Worlds, one after the
-/// other (it rebuilds its scene when the world changes).
+/// pixel where anything changed since its last frame (RenderStats). Not thread-safe; one Camera per
+/// thread. A Camera may render several Worlds, one after the other (it rebuilds its scene when the
+/// world changes).
 class Camera {
  public:
   /// Throws std::invalid_argument if the spec is invalid, std::runtime_error if Embree fails.
@@ -91,6 +92,18 @@ class Camera {
   /// The same into `frame`, reusing its images' memory when they already have the right size and
   /// type (a render loop then allocates nothing). Throws std::invalid_argument if frame is null.
   void RenderInto(const World& world, Frame* frame);
+
+  /// How much of the image the last render traced. A render traces again only the 4 x 4 pixel
+  /// tiles that may see an object that came, went or moved (its transform changed in any bit)
+  /// since the Camera's last frame, and copies the others from that frame: what it returns is
+  /// the same, to the bit, as a full trace (tests/sim/camera_test.cpp).
+  struct RenderStats {
+    int tiles = 0;         ///< 4 x 4 pixel tiles in the image
+    int traced_tiles = 0;  ///< of them traced by the last render
+  };
+  RenderStats last_render() const;
+  /// Forgets the last frame: the next render traces every tile.
+  void Invalidate();
 
  private:
   struct Impl;
