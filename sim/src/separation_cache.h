@@ -9,6 +9,14 @@
 // gap between A's lowest and B's highest support point is at most that true distance. So when
 // the gap less both margins exceeds the threshold, Bullet's GJK adds no point, and what is left of
 // its step (the manifold's refresh) is done here the same way.
+//
+// Most pairs of a settled pile are still ruled out step after step by the same axis, and the two
+// support points cost a search of each hull's vertices. So the gap last found along the axis is
+// kept with the two poses it was found at: since then no point of A's core has moved along the
+// axis by more than |n . dt_A| + |(R_A - R_A0)^T n| r_A (r_A bounding the core's distance from
+// A's origin), and the same for B. While the kept gap less both moves still exceeds the limit by a
+// margin (1e-9 m) far above the rounding of either, the support points would rule the pair out
+// too; only when it does not are they searched. The decisions, and so the contacts, are the same.
 #pragma once
 
 #include <cstdint>
@@ -23,6 +31,7 @@ namespace dbp::sim::internal {
 struct SeparationCounts {
   int64_t calls = 0;         // convex pairs processed
   int64_t cached_apart = 0;  // ruled out by the remembered axis (no GJK at all)
+  int64_t moved_little = 0;  // of them, without a support point: see Algorithm::processCollision
   int64_t found_apart = 0;   // ruled out by a new axis (one GJK, no contact generation)
   int64_t bullet = 0;        // handed to Bullet's algorithm
 };

@@ -150,6 +150,8 @@ TEST(SeparationCache, ContactsAreBulletsOwnToTheBitAcrossTheBreakingDistance) {
   // Every way through the algorithm was taken.
   const internal::SeparationCounts& n = cached.cache.counts();
   EXPECT_GT(n.cached_apart, 100);
+  EXPECT_GT(n.moved_little, 50);                   // by the bound on the moves alone
+  EXPECT_GT(n.cached_apart - n.moved_little, 50);  // by the support points
   EXPECT_GT(n.found_apart, 10);
   EXPECT_GT(n.bullet, 100);
   EXPECT_EQ(n.calls, n.cached_apart + n.found_apart + n.bullet);
