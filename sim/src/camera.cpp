@@ -312,7 +312,7 @@ struct Camera::Impl {
       v_lo = std::min(v_lo, v), v_hi = std::max(v_hi, v);
     }
     if (!(u_hi >= -2.0 && v_hi >= -2.0 && u_lo <= k.width + 1.0 && v_lo <= k.height + 1.0)) {
-      return;  // wholly outside the image (or not a number: then every tile below)
+      return;  // wholly outside the image
     }
     const auto tile_of = [](double px, int tiles) {
       return std::clamp(static_cast<int>(std::floor(px / 4.0)), 0, tiles - 1);

@@ -1,6 +1,5 @@
 #include "separation_cache.h"
 
-#include <memory>
 #include <new>
 #include <stdexcept>
 #include <string>
