@@ -829,6 +829,12 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
   const float fnear = static_cast<float>(near_m), ffar = static_cast<float>(far_m);
   double best = kInf;
   float fbest = std::numeric_limits<float>::infinity();
+  // Whether the point of pixel (u, v) at lateral depth l lies inside the rectangle.
+  const auto inside = [&](int u, int v, double l) {
+    const double dx = map.xn[u] * l - rect.center_m.x;
+    const double dy = map.yn[v] * l - rect.center_m.y;
+    return !(std::abs(dx * a.x + dy * a.y) > ha || std::abs(dx * n.x + dy * n.y) > hc);
+  };
   // Scans cells (pixels) [a0, a1] x [b0, b1]; true when a point below stop_below_m was found.
   const auto scan = [&](int a0, int a1, int b0, int b1) {
     for (int iv = b0; iv <= b1; ++iv) {
@@ -840,9 +846,7 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
         const float d = row[iu];
         if (!(d >= fnear && d <= ffar && d < fbest)) continue;
         const int u = coarse ? px[iu][0] : iu, v = coarse ? px[iu][1] : iv;
-        const double dx = map.xn[u] * lat[iu] - rect.center_m.x;
-        const double dy = map.yn[v] * lat[iu] - rect.center_m.y;
-        if (std::abs(dx * a.x + dy * a.y) > ha || std::abs(dx * n.x + dy * n.y) > hc) continue;
+        if (!inside(u, v, lat[iu])) continue;
         fbest = d;
         best = d;
         if (best < stop_below_m) return true;
@@ -873,11 +877,7 @@ double MinDepthUnder(const ObstacleMap& map, const LateralRect& rect, double nea
       last_v = v;
       const float d = map.depth_m.ptr<float>(v)[u];
       const float l = map.lateral_m.ptr<float>(v)[u];
-      if (d >= fnear && d <= ffar && d < stop_below_m) {
-        const double dx = map.xn[u] * l - rect.center_m.x;
-        const double dy = map.yn[v] * l - rect.center_m.y;
-        if (std::abs(dx * a.x + dy * a.y) <= ha && std::abs(dx * n.x + dy * n.y) <= hc) return d;
-      }
+      if (d >= fnear && d <= ffar && d < stop_below_m && inside(u, v, l)) return d;
       if (!(l > 0.0f)) break;
       probe = l;
     }
