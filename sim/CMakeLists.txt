@@ -18,6 +18,7 @@ add_library(dbpsim
   src/grasp_bench.cpp
   src/oracle.cpp
   src/round.cpp
+  src/failure_memory.cpp
   src/planner_gripper.cpp
   src/external.cpp
   src/experiment.cpp

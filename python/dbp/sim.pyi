@@ -149,6 +149,7 @@ class RoundOptions:
     max_consecutive_failures: int
     failure_memory: bool
     avoid_radius_m: float
+    forget: str
     use_background: bool
     rebuild_before_trial: bool
     def __init__(self, **fields: Any) -> None: ...
@@ -204,6 +205,7 @@ class SweepOptions:
     max_consecutive_failures: int
     failure_memory: bool
     avoid_radius_m: float
+    forget: str
     external_timeout_s: float
     descent: str
     push_force_limit_n: float

@@ -431,8 +431,15 @@ void BindRounds(py::module_& m) {
       .Field("max_attempts", &RoundOptions::max_attempts, "[1, 100000]")
       .Field("max_consecutive_failures", &RoundOptions::max_consecutive_failures, "[1, 100000]")
       .Field("failure_memory", &RoundOptions::failure_memory,
-             "keep the next plans away from failed grasp points until a success")
+             "keep the next plans away from failed grasp points until they are forgotten")
       .Field("avoid_radius_m", &RoundOptions::avoid_radius_m, "radius of a failed place [m]")
+      .Property(
+          "forget", [](const RoundOptions& o) { return std::string(ToString(o.forget.rule)); },
+          [](RoundOptions& o, const std::string& s) {
+            o.forget.rule = ParseForgetRule(s, "round.forget");
+          },
+          "when a failed place is forgotten: 'on-change' (at a success, if the depth within "
+          "5 cm of it changed since its failure) or 'on-success'")
       .Field("use_background", &RoundOptions::use_background, "give the planner the empty bin")
       .Field("rebuild_before_trial", &RoundOptions::rebuild_before_trial, "fresh solver per trial")
       .Finish(&CallValidate<RoundOptions>, /*comparable=*/false);
@@ -531,6 +538,7 @@ void BindSweeps(py::module_& m) {
       .Field("max_consecutive_failures", &SweepOptions::max_consecutive_failures, "per round")
       .Field("failure_memory", &SweepOptions::failure_memory, "RoundOptions.failure_memory")
       .Field("avoid_radius_m", &SweepOptions::avoid_radius_m, "RoundOptions.avoid_radius_m [m]")
+      .Field("forget", &SweepOptions::forget, "RoundOptions.forget: 'on-change' or 'on-success'")
       .Property(
           "external_timeout_s", [](const SweepOptions& o) { return o.external.timeout_s; },
           [](SweepOptions& o, double t) { o.external.timeout_s = t; },

@@ -167,5 +167,9 @@ def test_sweep_option_errors():
         dbp.sim.RoundOptions(max_attempts=0)
     with pytest.raises(ValueError, match=r"round.avoid_radius_m"):
         dbp.sim.RoundOptions(failure_memory=True, avoid_radius_m=0.0)
+    with pytest.raises(ValueError, match=r"round.forget.*'never'"):
+        dbp.sim.RoundOptions(forget="never")
+    assert dbp.sim.RoundOptions().forget == "on-change"
+    assert dbp.sim.RoundOptions(forget="on-success").forget == "on-success"
     with pytest.raises(ValueError, match=r"trial.on_descent_contact.*nope"):
         dbp.sim.TrialOptions(on_descent_contact="nope")

@@ -240,6 +240,7 @@ void SweepOptions::Validate() const {
     throw std::invalid_argument(os.str());
   }
   ParseDescentContactPolicy(descent, "--descent");
+  ParseForgetRule(forget, "--forget");
   if (!(std::isfinite(push_force_limit_n) && push_force_limit_n > 0.0 &&
         push_force_limit_n <= 1e4)) {
     std::ostringstream os;
@@ -316,6 +317,7 @@ SweepPlan PrepareSweep(const SweepOptions& options) {
       cell.round.max_consecutive_failures = options.max_consecutive_failures;
       cell.round.failure_memory = options.failure_memory;
       cell.round.avoid_radius_m = options.avoid_radius_m;
+      cell.round.forget.rule = ParseForgetRule(options.forget, "--forget");
       if (spec.oracle) cell.round.planner_label = kOracleMethod;
       cell.round.trial.on_descent_contact = ParseDescentContactPolicy(options.descent, "--descent");
       cell.round.trial.push_force_limit_n = options.push_force_limit_n;

@@ -569,7 +569,7 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
   const std::string config_yaml = Uses(command, "config") ? ToYaml(options.planner) : "";
 
   int failures_in_a_row = 0;
-  std::vector<AvoidPlace> avoid;  // failure memory since the last success (round.h)
+  FailureMemory memory(options.failure_memory, options.avoid_radius_m, options.forget);
   for (int index = 0;; ++index) {
     const std::vector<int> present = world.PresentIds();
     if (present.empty()) {
@@ -598,7 +598,8 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
     input.background_m = background_m;
     input.config_yaml = config_yaml;
     input.seed = AttemptPlannerSeed(seed, index);
-    input.avoid = avoid;
+    memory.See(frame.depth_m);
+    input.avoid = memory.places();
     ExternalPlanResult call = RunExternalPlanner(command, input, external);
     attempt.plan_ms = call.wall_ms;
 
@@ -649,11 +650,11 @@ ExternalRoundResult RunExternalRound(World& world, const GripperModel& gripper,
       }
       ++result.successes;
       failures_in_a_row = 0;
-      avoid.clear();
     } else {
       ++failures_in_a_row;
-      if (options.failure_memory) avoid.push_back({attempt.grasp.p_CG, options.avoid_radius_m});
     }
+    memory.Record(attempt.trial.outcome == TrialOutcome::kSuccess, attempt.grasp.p_CG,
+                  frame.depth_m, frame.intrinsics);
     t0 = Clock::now();
     const SettleReport settle = world.Settle();
     attempt.settle_ms = MsSince(t0);

@@ -57,6 +57,7 @@ void RoundOptions::Validate() const {
     os << "round.avoid_radius_m must be in (0, 1] m, got " << avoid_radius_m;
     throw std::invalid_argument(os.str());
   }
+  forget.Validate();
   if (max_consecutive_failures < 1 || max_consecutive_failures > 100000) {
     throw std::invalid_argument("round.max_consecutive_failures must be in [1, 100000], got " +
                                 std::to_string(max_consecutive_failures));
@@ -111,7 +112,7 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
   }
 
   int failures_in_a_row = 0;
-  std::vector<AvoidPlace> avoid;  // failure memory since the last success
+  FailureMemory memory(options.failure_memory, options.avoid_radius_m, options.forget);
   for (int index = 0;; ++index) {
     const std::vector<int> present = world.PresentIds();
     if (present.empty()) {
@@ -139,7 +140,8 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
     input.intrinsics = frame.intrinsics;
     input.workspace.mask = frame.mask;
     input.background_m = background_m;
-    input.avoid = avoid;
+    memory.See(frame.depth_m);
+    input.avoid = memory.places();
     PlannerOptions planner = options.planner;
     if (planner.method == Method::kDbpPlus) {  // DBP+ checks the URDF gripper against the depth
       planner.footprint =
@@ -176,11 +178,11 @@ RoundResult RunRound(World& world, const GripperModel& gripper, const RoundOptio
       }
       ++result.successes;
       failures_in_a_row = 0;
-      avoid.clear();
     } else {
       ++failures_in_a_row;
-      if (options.failure_memory) avoid.push_back({attempt.grasp.p_CG, options.avoid_radius_m});
     }
+    memory.Record(attempt.trial.outcome == TrialOutcome::kSuccess, attempt.grasp.p_CG,
+                  frame.depth_m, frame.intrinsics);
     t0 = Clock::now();
     const SettleReport settle = world.Settle();
     attempt.settle_ms = MsSince(t0);

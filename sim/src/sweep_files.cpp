@@ -33,7 +33,8 @@ json RoundSettings(const SweepOptions& o) {
   return {{"max_attempts", o.max_attempts},
           {"max_consecutive_failures", o.max_consecutive_failures},
           {"failure_memory", o.failure_memory},
-          {"avoid_radius_m", o.avoid_radius_m}};
+          {"avoid_radius_m", o.avoid_radius_m},
+          {"forget", o.forget}};
 }
 
 // The external cells' names and commands.

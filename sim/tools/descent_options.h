@@ -25,12 +25,18 @@ inline void AddDescentOptions(CLI::App* cmd, std::string* descent, double* push_
 }
 
 /// Adds --failure-memory (a flag) and --avoid-radius (m) to `cmd` (RoundOptions).
-inline void AddFailureMemoryOptions(CLI::App* cmd, bool* failure_memory, double* avoid_radius_m) {
+inline void AddFailureMemoryOptions(CLI::App* cmd, bool* failure_memory, double* avoid_radius_m,
+                                    std::string* forget) {
   cmd->add_flag("--failure-memory", *failure_memory,
-                "After a failed attempt, keep the next plans away from its grasp point until the "
-                "next success (PlanInput::avoid; external planners get {avoid})");
+                "After a failed attempt, keep the next plans away from its grasp point until it is "
+                "forgotten (--forget; PlanInput::avoid; external planners get {avoid})");
   cmd->add_option("--avoid-radius", *avoid_radius_m,
                   "Radius of a remembered failed grasp point [m]")
+      ->capture_default_str();
+  cmd->add_option("--forget", *forget,
+                  "When a remembered place is forgotten: on-change (once the depth within 5 cm of "
+                  "it has changed) or on-success (at the next successful grasp)")
+      ->check(CLI::IsMember({"on-change", "on-success"}))
       ->capture_default_str();
 }
 

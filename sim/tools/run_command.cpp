@@ -43,6 +43,7 @@ struct RunArgs {
   std::string ann_model;
   bool failure_memory = false;
   double avoid_radius_m = SweepOptions().avoid_radius_m;
+  std::string forget = SweepOptions().forget;
   std::string descent = SweepOptions().descent;
   double push_force_limit_n = SweepOptions().push_force_limit_n;
   bool freeze_when_clear = SweepOptions().freeze_when_clear;
@@ -135,6 +136,7 @@ int RunSweepCommand(const RunArgs& args, const std::string& command_line) {
   dbp::SetAnnThreads(1);
   options.failure_memory = args.failure_memory;
   options.avoid_radius_m = args.avoid_radius_m;
+  options.forget = args.forget;
   options.descent = args.descent;
   options.push_force_limit_n = args.push_force_limit_n;
   options.freeze_when_clear = args.freeze_when_clear;
@@ -279,7 +281,7 @@ std::function<int()> AddRunCommand(CLI::App& app, const std::string& command_lin
   cmd->add_flag("--keep-external-files", args->keep_external,
                 "Keep external planners' per-attempt directories (inputs, answer, stdout, stderr)");
   AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n, &args->freeze_when_clear);
-  AddFailureMemoryOptions(cmd, &args->failure_memory, &args->avoid_radius_m);
+  AddFailureMemoryOptions(cmd, &args->failure_memory, &args->avoid_radius_m, &args->forget);
   cmd->add_option("--frames", args->frames,
                   "Save every attempt's frame with the plan drawn over it (PNG) in this directory");
   cmd->add_option("--progress", args->progress,

@@ -37,6 +37,7 @@ struct TrialArgs {
   bool abort_on_contact = false;
   bool failure_memory = false;
   double avoid_radius_m = RoundOptions().avoid_radius_m;
+  std::string forget = ToString(RoundOptions().forget.rule);
   std::string descent = "push";
   double push_force_limit_n = TrialOptions().push_force_limit_n;
   bool freeze_when_clear = TrialOptions().freeze_when_clear;
@@ -65,6 +66,7 @@ int RunTrialCommand(const TrialArgs& args) {
   options.use_background = !args.no_background;
   options.failure_memory = args.failure_memory;
   options.avoid_radius_m = args.avoid_radius_m;
+  options.forget.rule = ParseForgetRule(args.forget, "--forget");
   options.trial.on_descent_contact = ParseDescentContactPolicy(args.descent, "--descent");
   if (args.abort_on_contact) options.trial.on_descent_contact = DescentContactPolicy::kAbort;
   options.trial.push_force_limit_n = args.push_force_limit_n;
@@ -131,7 +133,7 @@ std::function<int()> AddTrialCommand(CLI::App& app) {
   cmd->add_flag("--abort-on-contact", args->abort_on_contact,
                 "End a trial at the first contact during the descent (the same as --descent abort)");
   AddDescentOptions(cmd, &args->descent, &args->push_force_limit_n, &args->freeze_when_clear);
-  AddFailureMemoryOptions(cmd, &args->failure_memory, &args->avoid_radius_m);
+  AddFailureMemoryOptions(cmd, &args->failure_memory, &args->avoid_radius_m, &args->forget);
   return [args]() -> int {
     try {
       return RunTrialCommand(*args);

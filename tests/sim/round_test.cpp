@@ -156,8 +156,21 @@ TEST(RoundTest, ConsecutiveFailuresStopTheRound) {
   EXPECT_EQ(r.objects_left, r.objects_at_start);
 }
 
+// A 50 mm grasp centred on pixel `center`, its tips at 0.84 m: the bin's floor.
+PlanResult FloorGrasp(const PlanInput& in, const cv::Point2d& center) {
+  PlanResult r;
+  Grasp g;
+  g.center_px = center;
+  g.width_m = 0.05;
+  g.reach_depth_m = 0.84;
+  g.p_CG = BackProject(in.intrinsics, g.center_px, g.reach_depth_m);
+  r.grasps.push_back(g);
+  r.status = PlanStatus::kOk;
+  return r;
+}
+
 // Failure memory: a planner that always grasps the empty floor beside the lone box fails every
-// time; with the memory on, each plan is handed every failed grasp point since the last success.
+// time; with the memory on, each plan is handed every failed grasp point so far.
 TEST(RoundTest, FailureMemoryHandsTheFailedGraspPointsToTheNextPlans) {
   for (bool memory : {false, true}) {
     World world(SmallBin({"pudding_box"}));
@@ -171,15 +184,7 @@ TEST(RoundTest, FailureMemoryHandsTheFailedGraspPointsToTheNextPlans) {
     o.avoid_radius_m = 0.03;
     o.plan_function = [&](const PlanInput& in, const PlannerOptions&) {
       seen.push_back(in.avoid);
-      PlanResult r;
-      Grasp g;
-      g.center_px = cv::Point2d(in.intrinsics.cx - 40.0 * seen.size(), in.intrinsics.cy);
-      g.width_m = 0.05;
-      g.reach_depth_m = 0.84;
-      g.p_CG = BackProject(in.intrinsics, g.center_px, g.reach_depth_m);
-      r.grasps.push_back(g);
-      r.status = PlanStatus::kOk;
-      return r;
+      return FloorGrasp(in, cv::Point2d(in.intrinsics.cx - 40.0 * seen.size(), in.intrinsics.cy));
     };
     const RoundResult r = RunRound(world, Model(), o, 3);
     ASSERT_EQ(r.attempts.size(), 3u) << Summary(r);
@@ -191,6 +196,47 @@ TEST(RoundTest, FailureMemoryHandsTheFailedGraspPointsToTheNextPlans) {
         EXPECT_EQ(seen[k][j].p_C, r.attempts[j].grasp.p_CG);
         EXPECT_EQ(seen[k][j].radius_m, 0.03);
       }
+    }
+  }
+}
+
+// The memory of a failure on the floor outlives a success 10 cm or more away (the default,
+// ForgetRule::kOnChange), and is forgotten at it with kOnSuccess: the third plan of the round
+// (floor, a pick with PCA, floor again) is handed the first plan's place, or nothing.
+TEST(RoundTest, FailureMemoryOutlivesASuccessElsewhereUnlessToldOtherwise) {
+  for (ForgetRule rule : {ForgetRule::kOnChange, ForgetRule::kOnSuccess}) {
+    World world(SmallBin({"pudding_box", "pudding_box"}));
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = Eigen::Vector3d(0.1, 0.1, 0.0445);
+    world.PlaceObject(1, X);
+    X.translation() = Eigen::Vector3d(-0.1, 0.1, 0.0445);
+    world.PlaceObject(2, X);
+    world.Settle();
+    std::vector<std::vector<AvoidPlace>> seen;
+    RoundOptions o = TestOptions(Method::kPca);
+    o.failure_memory = true;
+    o.forget.rule = rule;
+    o.plan_function = [&](const PlanInput& in, const PlannerOptions& options) {
+      seen.push_back(in.avoid);
+      if (seen.size() == 2) return Plan(in, options);  // a pick
+      // The floor 10 cm from the bin's centre, along the image's rows: 10 cm or more from both
+      // boxes, whichever way the image lies in the world.
+      return FloorGrasp(
+          in, cv::Point2d(in.intrinsics.cx, in.intrinsics.cy + in.intrinsics.fy * 0.1 / 0.84));
+    };
+    o.max_attempts = 3;
+    const RoundResult r = RunRound(world, Model(), o, 3);
+    ASSERT_EQ(r.attempts.size(), 3u) << Summary(r);
+    EXPECT_NE(r.attempts[0].trial.outcome, TrialOutcome::kSuccess) << Summary(r);
+    ASSERT_EQ(r.attempts[1].trial.outcome, TrialOutcome::kSuccess) << Summary(r);
+    ASSERT_EQ(seen.size(), 3u);
+    ASSERT_EQ(seen[1].size(), 1u) << ToString(rule);
+    EXPECT_EQ(seen[1][0].p_C, r.attempts[0].grasp.p_CG);
+    if (rule == ForgetRule::kOnChange) {
+      ASSERT_EQ(seen[2].size(), 1u);
+      EXPECT_EQ(seen[2][0].p_C, r.attempts[0].grasp.p_CG);
+    } else {
+      EXPECT_TRUE(seen[2].empty());
     }
   }
 }

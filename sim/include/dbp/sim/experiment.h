@@ -133,6 +133,8 @@ struct SweepOptions {
   /// RoundOptions::failure_memory and avoid_radius_m (in (0, 1] m). Defaults false and 0.02 m.
   bool failure_memory = false;
   double avoid_radius_m = 0.02;
+  /// RoundOptions::forget's rule: "on-change" (default) or "on-success".
+  std::string forget = "on-change";
   /// How external planners run.
   ExternalOptions external;
   /// The trial's descent policy (trial.h): "push" (default), "stop" or "abort".

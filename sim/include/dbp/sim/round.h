@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "dbp/planner.h"
+#include "dbp/sim/failure_memory.h"
 #include "dbp/sim/gripper.h"
 #include "dbp/sim/noise.h"
 #include "dbp/sim/trial.h"
@@ -49,10 +50,14 @@ struct RoundOptions {
   /// contacts (SIM-NOTES). Default true.
   bool rebuild_before_trial = true;
   /// Failure memory: after a failed attempt, its grasp point (p_CG) becomes a place the next
-  /// plans keep away from (PlanInput::avoid, radius avoid_radius_m); a success clears the memory,
-  /// since the scene has changed. Without it a deterministic planner proposes the same failing
-  /// grasp until the round gives up. Not in the paper. Default false.
+  /// plans keep away from (PlanInput::avoid, radius avoid_radius_m) until it is forgotten
+  /// (`forget`: once the depth around it has changed, failure_memory.h). Without it a
+  /// deterministic planner proposes the same failing grasp until the round gives up. Not in the
+  /// paper. Default false.
   bool failure_memory = false;
+  /// When a remembered place is forgotten. Default ForgetOptions() (on a change of the depth
+  /// within 5 cm of it).
+  ForgetOptions forget;
   /// Radius of a remembered place [m], in (0, 1]. Default 0.02: a failed grasp's centre moves by
   /// a few millimetres when the scene settles again, and 20 mm keeps the planner off a 40 mm
   /// bottle it failed on without ruling out a neighbour.
