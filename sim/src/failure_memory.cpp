@@ -112,10 +112,15 @@ void FailureMemory::Record(bool success, const Eigen::Vector3d& p_CG, const cv::
   places_.push_back({p_CG, avoid_radius_m_});
   if (forget_.rule != ForgetRule::kOnChange) return;
   CheckDepth(depth_m, "Record");
-  // The disc of radius_m around the place, projected at the place's depth.
+  // The disc of radius_m around the place, projected at the place's depth. A place that is not
+  // in front of the camera has none (and is forgotten at the next success).
   Reference ref;
   ref.size = depth_m.size();
-  const double z = p_CG.z() > 1e-6 ? p_CG.z() : 1e-6;
+  if (!p_CG.allFinite() || !(p_CG.z() > 0.0)) {
+    references_.push_back(std::move(ref));
+    return;
+  }
+  const double z = p_CG.z();
   const double u0 = k.fx * p_CG.x() / z + k.cx, v0 = k.fy * p_CG.y() / z + k.cy;
   const double ru = k.fx * forget_.radius_m / z, rv = k.fy * forget_.radius_m / z;
   const int u_lo = static_cast<int>(std::max(0.0, std::ceil(u0 - ru)));

@@ -163,6 +163,18 @@ TEST(FailureMemory, APlaceAtTheImageBorderComparesWhatItSees) {
   EXPECT_TRUE(memory.places().empty());
 }
 
+TEST(FailureMemory, APlaceBehindTheCameraOrNotFiniteIsForgottenAtTheNextSuccess) {
+  FailureMemory memory(true, 0.02, ForgetOptions());
+  memory.Record(false, Eigen::Vector3d(0.0, 0.0, -0.5), Floor(), Camera());
+  memory.Record(false, Eigen::Vector3d(0.0, std::nan(""), 0.8), Floor(), Camera());
+  Fail(memory, 80, 60, Floor());
+  memory.See(Floor());
+  ASSERT_EQ(memory.places().size(), 3u);
+  SucceedThenSee(memory, Floor());
+  ASSERT_EQ(memory.places().size(), 1u);
+  EXPECT_EQ(memory.places()[0].p_C, At(80, 60));
+}
+
 TEST(FailureMemory, DisabledRemembersNothing) {
   FailureMemory memory(false, 0.02, ForgetOptions());
   Fail(memory, 80, 60, Floor());

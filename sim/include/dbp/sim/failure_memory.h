@@ -48,8 +48,8 @@ struct ForgetOptions {
   /// at 0.85 m is 1.7 mm (noise.h).
   double depth_m = 0.01;
   /// The place is forgotten when more than this share of the disc's pixels that have a reading
-  /// in both frames has changed, in [0, 1). Default 0.1: about a golf ball's worth of the disc
-  /// at the bin's depth. A disc with no pixel read in both frames counts as changed.
+  /// in both frames has changed, in [0, 1). Default 0.1: 7.9 cm^2 of the 78.5 cm^2 disc, about
+  /// half of a golf ball's outline. A disc with no pixel read in both frames counts as changed.
   double share = 0.1;
 
   /// Throws std::invalid_argument naming "round.forget.<field>" and the bad value.

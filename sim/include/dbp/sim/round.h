@@ -55,8 +55,8 @@ struct RoundOptions {
   /// deterministic planner proposes the same failing grasp until the round gives up. Not in the
   /// paper. Default false.
   bool failure_memory = false;
-  /// When a remembered place is forgotten. Default ForgetOptions() (on a change of the depth
-  /// within 5 cm of it).
+  /// When a remembered place is forgotten. Default ForgetOptions(): at a success, if the depth
+  /// within 5 cm of it has changed since its failed plan's frame.
   ForgetOptions forget;
   /// Radius of a remembered place [m], in (0, 1]. Default 0.02: a failed grasp's centre moves by
   /// a few millimetres when the scene settles again, and 20 mm keeps the planner off a 40 mm
