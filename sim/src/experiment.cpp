@@ -234,11 +234,7 @@ void SweepOptions::Validate() const {
     throw std::invalid_argument("--max-failures: must be in [1, 100000], got " +
                                 std::to_string(max_consecutive_failures));
   }
-  if (!(avoid_radius_m > 0.0 && avoid_radius_m <= 1.0)) {
-    std::ostringstream os;
-    os << "--avoid-radius: must be in (0, 1] m, got " << avoid_radius_m;
-    throw std::invalid_argument(os.str());
-  }
+  ValidateAvoidRadius(avoid_radius_m, "--avoid-radius:");
   ParseDescentContactPolicy(descent, "--descent");
   ParseForgetRule(forget, "--forget");
   if (!(std::isfinite(push_force_limit_n) && push_force_limit_n > 0.0 &&

@@ -26,6 +26,13 @@ void Require(bool ok, const char* field, double value, const char* range) {
 
 }  // namespace
 
+void ValidateAvoidRadius(double radius_m, const std::string& field) {
+  if (radius_m > 0.0 && radius_m <= 1.0) return;
+  std::ostringstream os;
+  os << field << " must be in (0, 1] m, got " << radius_m;
+  throw std::invalid_argument(os.str());
+}
+
 const char* ToString(ForgetRule rule) {
   return rule == ForgetRule::kOnSuccess ? "on-success" : "on-change";
 }
@@ -47,11 +54,7 @@ void ForgetOptions::Validate() const {
 FailureMemory::FailureMemory(bool enabled, double avoid_radius_m, const ForgetOptions& forget)
     : enabled_(enabled), avoid_radius_m_(avoid_radius_m), forget_(forget) {
   forget_.Validate();
-  if (!(avoid_radius_m > 0.0 && avoid_radius_m <= 1.0)) {
-    std::ostringstream os;
-    os << "round.avoid_radius_m must be in (0, 1] m, got " << avoid_radius_m;
-    throw std::invalid_argument(os.str());
-  }
+  ValidateAvoidRadius(avoid_radius_m, "round.avoid_radius_m");
 }
 
 bool FailureMemory::Changed(const Reference& ref, const cv::Mat& depth_m) {

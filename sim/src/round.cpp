@@ -52,11 +52,7 @@ void RoundOptions::Validate() const {
     throw std::invalid_argument("round.max_attempts must be in [1, 100000], got " +
                                 std::to_string(max_attempts));
   }
-  if (!(avoid_radius_m > 0.0 && avoid_radius_m <= 1.0)) {
-    std::ostringstream os;
-    os << "round.avoid_radius_m must be in (0, 1] m, got " << avoid_radius_m;
-    throw std::invalid_argument(os.str());
-  }
+  ValidateAvoidRadius(avoid_radius_m, "round.avoid_radius_m");
   forget.Validate();
   if (max_consecutive_failures < 1 || max_consecutive_failures > 100000) {
     throw std::invalid_argument("round.max_consecutive_failures must be in [1, 100000], got " +

@@ -33,6 +33,10 @@ const char* ToString(ForgetRule rule);
 /// Parses "on-change" or "on-success"; throws std::invalid_argument naming `field` and the value.
 ForgetRule ParseForgetRule(const std::string& text, const std::string& field);
 
+/// Throws std::invalid_argument "<field> must be in (0, 1] m, got <value>" unless a remembered
+/// place's radius (RoundOptions::avoid_radius_m) lies in (0, 1] m.
+void ValidateAvoidRadius(double radius_m, const std::string& field);
+
 struct ForgetOptions {
   /// Default kOnChange (see the file comment).
   ForgetRule rule = ForgetRule::kOnChange;
